@@ -13,13 +13,15 @@ implementation).
 
 Flat layouts
 ------------
+All three are declared in :mod:`quadmanip.signals`.
+
 ``meas`` (M_SIZE,)
     ``[q (8), v (8), rotor speeds Omega_1..4 (4)]`` — state estimate in the layout
     of :mod:`quadmanip.state` and the rotor speeds at the last command (for the
     gyroscopic terms of Eqs. FBL_Ta1-FBL_Ta2).
 ``ref`` (REF_SIZE,)
-    See :mod:`quadmanip.trajectory`: positions, velocities, accelerations of
-    ``X, Y, Z, psi, theta1, theta2``.
+    Positions, velocities, accelerations of ``X, Y, Z, psi, theta1, theta2``, then
+    desired ``phi, theta, psi`` with rates and accelerations (the rigs).
 ``cmd`` (C_SIZE,)
     ``[T, tau1, tau2, tau3, tau_j1, tau_j2, phi_d, theta_d]``: the command (layout
     ``quadmanip.state.U*``) and the desired roll and pitch the controller derived
@@ -37,8 +39,25 @@ import numpy as np
 from .._validate import scalar, vector
 from ..params import SystemParams
 from ..params.layout import params_array
-from ..state import NQ, NU, NV, UJ1, UJ2, UT, UTAU1, UTAU3
-from ..trajectory import NRV, REF_SIZE
+from ..signals import (
+    C_PHI_D,
+    C_SIZE,
+    C_THETA_D,
+    M_OMEGA,
+    M_Q,
+    M_SIZE,
+    M_V,
+    NRA,
+    NRV,
+    REF_ACC,
+    REF_ATT,
+    REF_ATT_ACC,
+    REF_ATT_VEL,
+    REF_POS,
+    REF_SIZE,
+    REF_VEL,
+)
+from ..state import NQ, NV, UJ1, UJ2, UT, UTAU1, UTAU3
 
 __all__ = [
     "C_PHI_D",
@@ -54,15 +73,6 @@ __all__ = [
     "Measurement",
     "Reference",
 ]
-
-M_Q = 0
-M_V = NQ
-M_OMEGA = NQ + NV
-M_SIZE = M_OMEGA + 4
-
-C_PHI_D = NU
-C_THETA_D = NU + 1
-C_SIZE = NU + 2
 
 
 @dataclass(frozen=True)
@@ -90,26 +100,43 @@ class Measurement:
         return out
 
 
+def _zeros3() -> np.ndarray:
+    return np.zeros(NRA)
+
+
 @dataclass(frozen=True)
 class Reference:
-    """Desired ``X, Y, Z, psi, theta1, theta2`` with first and second derivatives."""
+    """Desired ``X, Y, Z, psi, theta1, theta2`` with first and second derivatives, and
+    (the rigs' attitude controller) desired ``phi, theta, psi`` with their derivatives.
+
+    Layout: :data:`quadmanip.signals.REFERENCE`.
+    """
 
     pos: np.ndarray
     vel: np.ndarray
     acc: np.ndarray
+    att: np.ndarray = field(default_factory=_zeros3)
+    att_vel: np.ndarray = field(default_factory=_zeros3)
+    att_acc: np.ndarray = field(default_factory=_zeros3)
 
     @classmethod
     def from_array(cls, ref: Any) -> Reference:
         """From the flat reference vector (REF_SIZE,)."""
         r = vector("reference", ref, REF_SIZE)
-        return cls(r[:NRV].copy(), r[NRV:2 * NRV].copy(), r[2 * NRV:].copy())
+        return cls(r[REF_POS:REF_POS + NRV].copy(), r[REF_VEL:REF_VEL + NRV].copy(),
+                   r[REF_ACC:REF_ACC + NRV].copy(), r[REF_ATT:REF_ATT + NRA].copy(),
+                   r[REF_ATT_VEL:REF_ATT_VEL + NRA].copy(),
+                   r[REF_ATT_ACC:REF_ATT_ACC + NRA].copy())
 
     def as_array(self) -> np.ndarray:
         """The flat ``ref`` vector (REF_SIZE,)."""
         out = np.empty(REF_SIZE)
-        out[:NRV] = vector("reference.pos", self.pos, NRV)
-        out[NRV:2 * NRV] = vector("reference.vel", self.vel, NRV)
-        out[2 * NRV:] = vector("reference.acc", self.acc, NRV)
+        out[REF_POS:REF_POS + NRV] = vector("reference.pos", self.pos, NRV)
+        out[REF_VEL:REF_VEL + NRV] = vector("reference.vel", self.vel, NRV)
+        out[REF_ACC:REF_ACC + NRV] = vector("reference.acc", self.acc, NRV)
+        out[REF_ATT:REF_ATT + NRA] = vector("reference.att", self.att, NRA)
+        out[REF_ATT_VEL:REF_ATT_VEL + NRA] = vector("reference.att_vel", self.att_vel, NRA)
+        out[REF_ATT_ACC:REF_ATT_ACC + NRA] = vector("reference.att_acc", self.att_acc, NRA)
         return out
 
 

@@ -20,12 +20,9 @@ test rig instead of a mission (:mod:`quadmanip.sim.rig`, ``docs/rigs.md``).
 
 from __future__ import annotations
 
-import json
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
-from pathlib import Path
-from typing import Any, Literal
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -33,10 +30,12 @@ from ..allocation import ROTOR_MODELS, OmegaMixer
 from ..control import CompiledController, make_controller
 from ..params import SystemParams
 from ..params.layout import params_array
-from ..state import NX, Q_NAMES, V_NAMES
+from ..signals import STATUS_OK
+from ..state import NX
 from ..trajectory import PiecewiseQuintic, PoseTarget, mission_plan
 from . import _loop
-from .columns import COL, CSV_COLUMNS, LOG_COLUMNS, N_LOG
+from .columns import CSV_COLUMNS, LOG_COLUMNS, N_LOG
+from .result import SimResult, _diverged
 from .scenario import (
     BUILTIN_SCENARIOS,
     Scenario,
@@ -45,7 +44,7 @@ from .scenario import (
     load_scenario,
 )
 from .sensing import Sensing, build_sensing
-from .summary import EventWindow, HoldWindow, summarize, summarize_rig
+from .summary import EventWindow, HoldWindow
 
 __all__ = [
     "BUILTIN_SCENARIOS",
@@ -60,132 +59,6 @@ __all__ = [
     "prepare",
     "simulate",
 ]
-
-_STATUS_TEXT = {
-    _loop.ST_NONFINITE: "state is not finite",
-    _loop.ST_TILT: "attitude beyond the guard |phi|, |theta| <= max_tilt",
-    _loop.ST_POSITION: "position beyond the guard max_position",
-    _loop.ST_SPEED: "speed beyond the guard max_speed",
-    _loop.ST_RATE: "rate beyond the guard max_rate",
-    _loop.ST_COMMAND: "controller output is not finite",
-}
-_X_NAMES = Q_NAMES + V_NAMES
-_CMD_NAMES = ("T", "tau1", "tau2", "tau3", "tau_j1", "tau_j2", "phi_d", "theta_d")
-
-
-@dataclass
-class SimResult:
-    """Outcome of a run: status, the logged time series and the run's context.
-
-    Attributes
-    ----------
-    status : {"completed", "diverged"}
-    message : str
-        Empty when completed; otherwise the time and the variable that stopped it.
-    log : numpy.ndarray (n, N_LOG)
-        One row per control sample, columns :data:`LOG_COLUMNS`.
-    scenario : Scenario
-    params : SystemParams
-    plan : PiecewiseQuintic or None
-        The mission's reference (None for a rig).
-    wall_time : float
-        Seconds spent in the compiled loop.
-    sensing : Sensing or None
-        The sensors and estimator of an ``estimator = "dcm"`` run (readings
-        recorded: :meth:`sensor_streams`), else None.
-    """
-
-    status: Literal["completed", "diverged"]
-    message: str
-    log: np.ndarray
-    scenario: Scenario
-    params: SystemParams
-    plan: PiecewiseQuintic | None
-    wall_time: float
-    events: list[EventWindow] = field(default_factory=list)
-    holds: list[HoldWindow] = field(default_factory=list)
-    sensing: Sensing | None = None
-
-    def sensor_streams(self) -> Any:
-        """The sensor readings of the run (:class:`~quadmanip.sensors.SensorStreams`);
-        raises ``ValueError`` for a run without sensors."""
-        if self.sensing is None:
-            raise ValueError("this run had no sensors (estimator = \"none\")")
-        return self.sensing.streams()
-
-    @property
-    def t(self) -> np.ndarray:
-        """Sample times [s]."""
-        return self.log[:, COL["t"]]
-
-    def __getitem__(self, name: str) -> np.ndarray:
-        """Column ``name`` of the log (see :data:`LOG_COLUMNS`)."""
-        try:
-            return self.log[:, COL[name]]
-        except KeyError:
-            raise KeyError(f"no column {name!r}; columns: {', '.join(LOG_COLUMNS)}") from None
-
-    @property
-    def columns(self) -> dict[str, np.ndarray]:
-        """All columns by name."""
-        return {n: self.log[:, i] for i, n in enumerate(LOG_COLUMNS)}
-
-    @property
-    def stable(self) -> bool:
-        """True when the run reached its end without tripping the guard."""
-        return self.status == "completed"
-
-    def summary(self) -> dict[str, Any]:
-        """Figures of merit (:func:`quadmanip.sim.summary.summarize`, or
-        :func:`~quadmanip.sim.summary.summarize_rig` for a rig)."""
-        sc = self.scenario
-        if sc.is_rig:
-            out = summarize_rig(
-                self.columns, rig=sc.rig, setpoints=[(p.t, p.angle) for p in sc.setpoint],
-                band_settle=sc.rig_setup.band_settle, control_period=sc.sim.control_period,
-                status=self.status, message=self.message, wall_time=self.wall_time,
-                duration=sc.duration)
-            out.update(self._context())
-            return out
-        arm = self.params.arm
-        out = summarize(
-            self.columns, control_period=self.scenario.sim.control_period, events=self.events,
-            holds=self.holds, joint_limits=((arm.theta1_min, arm.theta1_max),
-                                            (arm.theta2_min, arm.theta2_max)),
-            status=self.status, message=self.message, wall_time=self.wall_time,
-            duration=self.scenario.duration)
-        out.update(self._context())
-        return out
-
-    def _context(self) -> dict[str, Any]:
-        sc = self.scenario
-        out: dict[str, Any] = {
-            "scenario": sc.name, "controller": sc.controller, "rig": sc.rig,
-            "rotor_model": sc.sim.rotor_model, "control_period_s": sc.sim.control_period,
-            "step_s": sc.sim.step, "estimator": sc.estimator}
-        if self.sensing is not None:
-            out["sensor_seed"] = sc.sensors.seed
-            out["sensor_readings"] = self.sensing.counts()
-        return out
-
-    def to_csv(self, path: str | Path) -> None:
-        """Write ``timeseries.csv``: exactly :data:`CSV_COLUMNS`, one row per sample."""
-        idx = [COL[c] for c in CSV_COLUMNS]
-        np.savetxt(path, self.log[:, idx], delimiter=",", header=",".join(CSV_COLUMNS),
-                   comments="", fmt="%.10g")
-
-    def write(self, out_dir: str | Path, plots: bool = True) -> list[Path]:
-        """Write ``timeseries.csv``, ``summary.json`` and (optionally) the figures."""
-        out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
-        written = [out / "timeseries.csv", out / "summary.json"]
-        self.to_csv(written[0])
-        written[1].write_text(json.dumps(self.summary(), indent=2, allow_nan=True) + "\n")
-        if plots:
-            from .plots import plot_result
-
-            written += plot_result(self, out)
-        return written
 
 
 @dataclass
@@ -282,7 +155,7 @@ def simulate(scenario: Scenario | None = None, *, controller: CompiledController
     mixer = OmegaMixer(prep.params)
     guard = np.array([sim.max_tilt, sim.max_position, sim.max_speed, sim.max_rate])
     chunk = max(1, int(round(1.0 / Tc)))
-    status, k_end, var = _loop.ST_OK, n_samples - 1, -1
+    status, k_end, var = STATUS_OK, n_samples - 1, -1
     wall = 0.0
     k = 0
     while k < n_samples:
@@ -296,29 +169,12 @@ def simulate(scenario: Scenario | None = None, *, controller: CompiledController
         wall += time.perf_counter() - t0
         if progress is not None:
             progress(min(1.0, k1 / n_samples))
-        if status != _loop.ST_OK:
+        if status != STATUS_OK:
             break
         k = k1
     sens = sensing if est_on else None
-    if status == _loop.ST_OK:
+    if status == STATUS_OK:
         return SimResult("completed", "", log, sc, prep.params, prep.plan, wall, prep.events,
                          prep.holds, sens)
     return _diverged(status, k_end, var, x, Tc, log, sc, prep.params, prep.plan, wall,
                      prep.events, prep.holds, sens)
-
-
-def _diverged(status: int, k_end: int, var: int, x: np.ndarray, Tc: float, log: np.ndarray,
-              sc: Scenario, params: SystemParams, plan: PiecewiseQuintic | None, wall: float,
-              events: list[EventWindow], holds: list[HoldWindow],
-              sensing: Sensing | None) -> SimResult:
-    t_fail = (k_end + 1) * Tc
-    if status == _loop.ST_COMMAND:
-        what = f"{_STATUS_TEXT[status]} ({_CMD_NAMES[var]})"
-        n_keep = k_end
-        t_fail = k_end * Tc
-    else:
-        what = f"{_STATUS_TEXT[status]}: {_X_NAMES[var]} = {x[var]:.6g}"
-        n_keep = k_end + 1
-    msg = f"diverged at t = {t_fail:.4f} s: {what}"
-    return SimResult("diverged", msg, log[:n_keep].copy(), sc, params, plan, wall, events,
-                     holds, sensing)

@@ -35,6 +35,19 @@ from ..control.dispatch import controller_step
 from ..dynamics._kernels import rk4_step, state_derivative
 from ..kinematics._kernels import ee_pose_kernel, forward_kinematics_kernel, rotation_angle
 from ..params.layout import P_TAU1_MAX, P_TAU2_MAX
+from ..signals import (
+    G_POS,
+    G_RATE,
+    G_SPEED,
+    G_TILT,
+    STATUS_COMMAND,
+    STATUS_NONFINITE,
+    STATUS_OK,
+    STATUS_POSITION,
+    STATUS_RATE,
+    STATUS_SPEED,
+    STATUS_TILT,
+)
 from ..trajectory import evaluate_piecewise
 from ._sensing import ST_COUNT, estimate_into, imu_due, sense_step
 from .columns import (
@@ -58,19 +71,6 @@ from .columns import (
     L_WRENCH,
 )
 
-# status codes
-ST_OK = 0
-ST_NONFINITE = 1
-ST_TILT = 2
-ST_POSITION = 3
-ST_SPEED = 4
-ST_RATE = 5
-ST_COMMAND = 6
-# guard vector layout
-G_TILT = 0
-G_POS = 1
-G_SPEED = 2
-G_RATE = 3
 # loop memory layout (carried between chunks)
 S_PAYLOAD = 0
 S_NEXT_EVENT = 1
@@ -89,20 +89,20 @@ def _guard(x, guard):
     """Status and offending state index of ``x`` (16,)."""
     for i in range(x.shape[0]):
         if not math.isfinite(x[i]):
-            return ST_NONFINITE, i
+            return STATUS_NONFINITE, i
     for i in (3, 4):
         if abs(x[i]) > guard[G_TILT]:
-            return ST_TILT, i
+            return STATUS_TILT, i
     for i in range(3):
         if abs(x[i]) > guard[G_POS]:
-            return ST_POSITION, i
+            return STATUS_POSITION, i
     for i in range(8, 11):
         if abs(x[i]) > guard[G_SPEED]:
-            return ST_SPEED, i
+            return STATUS_SPEED, i
     for i in range(11, 16):
         if abs(x[i]) > guard[G_RATE]:
-            return ST_RATE, i
-    return ST_OK, -1
+            return STATUS_RATE, i
+    return STATUS_OK, -1
 
 
 @njit(cache=True)
@@ -160,7 +160,7 @@ def run_chunk(k0, k1, x, mem, cstate, omega_r, p_true, p_nom, rotor_model, Einv,
         controller_step(kind, cparams, cstate, p_nom, t, meas, ref, cmd)
         for i in range(8):
             if not math.isfinite(cmd[i]):
-                return ST_COMMAND, k, i
+                return STATUS_COMMAND, k, i
         # 5. allocation and servo limits
         sat_r = allocate(p_true, rotor_model, Einv, G_pwm_inv, A_pwm, cmd[:4], pwm, wrench)
         rotor_outputs(p_true, rotor_model, pwm, omega_r, wrench)
@@ -233,6 +233,6 @@ def run_chunk(k0, k1, x, mem, cstate, omega_r, p_true, p_nom, rotor_model, Einv,
                 x[i] = xn[i]
         # 8. guard
         status, var = _guard(x, guard)
-        if status != ST_OK:
+        if status != STATUS_OK:
             return status, k, var
-    return ST_OK, k1 - 1, -1
+    return STATUS_OK, k1 - 1, -1

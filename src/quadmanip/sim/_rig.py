@@ -32,8 +32,9 @@ from numba import njit
 
 from ..allocation._kernels import allocate, rotor_outputs
 from ..control.attitude import AR_POS, AR_SIZE, attitude_fbl_step
+from ..signals import STATUS_COMMAND, STATUS_OK
 from ..state import IPHI, XV
-from ._loop import ST_COMMAND, ST_OK, _guard
+from ._loop import _guard
 from ._sensing import ST_COUNT, estimate_into, imu_due, sense_step
 from .columns import (
     L_CMD,
@@ -119,7 +120,7 @@ def run_rig_chunk(k0, k1, axis, x, mem, cstate, omega_r, p, rotor_model, Einv, G
         attitude_fbl_step(cparams, cstate, p, t, meas, ref, cmd)
         for i in range(4):
             if not math.isfinite(cmd[i]):
-                return ST_COMMAND, k, i
+                return STATUS_COMMAND, k, i
         for i in range(3):
             if i != axis:
                 cmd[1 + i] = 0.0
@@ -176,6 +177,6 @@ def run_rig_chunk(k0, k1, axis, x, mem, cstate, omega_r, p, rotor_model, Einv, G
             rig_advance(x, axis, inertia, damping, tau, dt)
         # 7. guard
         status, var = _guard(x, guard)
-        if status != ST_OK:
+        if status != STATUS_OK:
             return status, k, var
-    return ST_OK, k1 - 1, -1
+    return STATUS_OK, k1 - 1, -1

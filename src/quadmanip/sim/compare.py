@@ -9,7 +9,7 @@ from ..state import Q_NAMES
 from .columns import EE_NAMES
 
 if TYPE_CHECKING:
-    from . import SimResult
+    from .result import SimResult
 
 __all__ = ["comparison_markdown"]
 

@@ -20,7 +20,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 from .columns import EE_NAMES  # noqa: E402
 
 if TYPE_CHECKING:
-    from . import SimResult
+    from .result import SimResult
 
 __all__ = ["plot_result", "plot_overlay", "plot_rig", "plot_estimation", "VEHICLE_PANELS",
            "EE_PANELS"]

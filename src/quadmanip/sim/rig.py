@@ -21,8 +21,9 @@ from ..allocation import ROTOR_MODELS, OmegaMixer
 from ..control.attitude import AT_NSTATE, AttitudeGains
 from ..errors import InputError
 from ..params.layout import params_array
+from ..signals import STATUS_OK
 from ..state import IPHI, IZ, NX
-from . import _loop, _rig
+from . import _rig
 from .columns import N_LOG
 from .scenario import Scenario
 from .sensing import build_sensing
@@ -48,7 +49,7 @@ def rig_gains(scenario: Scenario) -> AttitudeGains:
 def simulate_rig(sc: Scenario, *, progress: Callable[[float], None] | None = None):
     """Run a rig scenario; returns a :class:`~quadmanip.sim.SimResult` (log columns as a
     mission's, with the joints and the end effector NaN: the arm is absent)."""
-    from . import SimResult, _diverged
+    from .result import SimResult, _diverged
 
     if not sc.is_rig:
         raise InputError(f"scenario {sc.name!r}: rig = 'none' (not a rig scenario)")
@@ -84,7 +85,7 @@ def simulate_rig(sc: Scenario, *, progress: Callable[[float], None] | None = Non
     sp_t = np.array([s.t for s in sc.setpoint], dtype=float)
     sp_a = np.array([s.angle for s in sc.setpoint], dtype=float)
     chunk = max(1, int(round(1.0 / Tc)))
-    status, k_end, var = _loop.ST_OK, n_samples - 1, -1
+    status, k_end, var = STATUS_OK, n_samples - 1, -1
     wall = 0.0
     k = 0
     while k < n_samples:
@@ -97,10 +98,10 @@ def simulate_rig(sc: Scenario, *, progress: Callable[[float], None] | None = Non
         wall += time.perf_counter() - t0
         if progress is not None:
             progress(min(1.0, k1 / n_samples))
-        if status != _loop.ST_OK:
+        if status != STATUS_OK:
             break
         k = k1
     sens = sensing if est_on else None
-    if status == _loop.ST_OK:
+    if status == STATUS_OK:
         return SimResult("completed", "", log, sc, params, None, wall, [], [], sens)
     return _diverged(status, k_end, var, x, Tc, log, sc, params, None, wall, [], [], sens)

@@ -10,9 +10,9 @@ quintic polynomials with zero boundary velocity and acceleration join them
 [5.0, 0.0, 0.0]
 
 The reference a controller reads at each sample is a flat float64 vector of
-``REF_SIZE`` entries: positions, velocities and accelerations of the six
-reference variables, indexed ``REF_POS + RV_*``, ``REF_VEL + RV_*``,
-``REF_ACC + RV_*``.
+``REF_SIZE`` entries (:data:`quadmanip.signals.REFERENCE`): positions, velocities and
+accelerations of the six reference variables, indexed ``REF_POS + RV_*``,
+``REF_VEL + RV_*``, ``REF_ACC + RV_*``, then the rigs' attitude blocks (zero here).
 """
 
 from __future__ import annotations
@@ -28,7 +28,9 @@ from .._validate import scalar, vector
 from ..errors import InputError
 from ..kinematics import Unreachable, solve_ik
 from ..params import SystemParams
-from ..state import IPSI, ITH1, ITH2, IX, IY, IZ, NQ
+from ..state import NQ
+
+# the reference layout is declared once, in quadmanip.signals (re-exported here)
 
 __all__ = [
     "REF_ACC",
@@ -52,23 +54,21 @@ __all__ = [
     "quintic_coefficients",
 ]
 
-# reference variables
-RV_X = 0
-RV_Y = 1
-RV_Z = 2
-RV_PSI = 3
-RV_TH1 = 4
-RV_TH2 = 5
-NRV = 6
-#: Names of the reference variables, in order.
-REF_NAMES: tuple[str, ...] = ("X", "Y", "Z", "psi", "theta1", "theta2")
-#: Their indices in the configuration ``q``.
-REF_Q_INDEX: tuple[int, ...] = (IX, IY, IZ, IPSI, ITH1, ITH2)
-# blocks of the reference vector
-REF_POS = 0
-REF_VEL = NRV
-REF_ACC = 2 * NRV
-REF_SIZE = 3 * NRV
+from ..signals import (  # noqa: E402
+    NRV,
+    REF_ACC,
+    REF_NAMES,
+    REF_POS,
+    REF_Q_INDEX,
+    REF_SIZE,
+    REF_VEL,
+    RV_PSI,
+    RV_TH1,
+    RV_TH2,
+    RV_X,
+    RV_Y,
+    RV_Z,
+)
 
 
 def quintic_coefficients(q0: float, qf: float, t0: float, tf: float, v0: float = 0.0,
@@ -146,13 +146,13 @@ def evaluate_piecewise(breaks, coeffs, t, out):
         c3 = coeffs[i, v, 3]
         c4 = coeffs[i, v, 4]
         c5 = coeffs[i, v, 5]
-        out[v] = c0 + tau * (c1 + tau * (c2 + tau * (c3 + tau * (c4 + tau * c5))))
-        out[nv + v] = c1 + tau * (2 * c2 + tau * (3 * c3 + tau * (4 * c4 + tau * 5 * c5)))
-        out[2 * nv + v] = 2 * c2 + tau * (6 * c3 + tau * (12 * c4 + tau * 20 * c5))
+        out[REF_POS + v] = c0 + tau * (c1 + tau * (c2 + tau * (c3 + tau * (c4 + tau * c5))))
+        out[REF_VEL + v] = c1 + tau * (2 * c2 + tau * (3 * c3 + tau * (4 * c4 + tau * 5 * c5)))
+        out[REF_ACC + v] = 2 * c2 + tau * (6 * c3 + tau * (12 * c4 + tau * 20 * c5))
     if t >= breaks[n] or t <= breaks[0]:
         for v in range(nv):
-            out[nv + v] = 0.0
-            out[2 * nv + v] = 0.0
+            out[REF_VEL + v] = 0.0
+            out[REF_ACC + v] = 0.0
 
 
 @dataclass(frozen=True)
@@ -189,14 +189,14 @@ class PiecewiseQuintic:
 
     def evaluate(self, t: float) -> np.ndarray:
         """Reference vector (REF_SIZE,) at time ``t``."""
-        out = np.empty(REF_SIZE)
+        out = np.zeros(REF_SIZE)
         evaluate_piecewise(self.breaks, self.coeffs, float(t), out)
         return out
 
     def sample(self, t: Any) -> np.ndarray:
         """Reference vectors at each time of ``t``: shape (len(t), REF_SIZE)."""
         ts = np.atleast_1d(np.asarray(t, dtype=np.float64))
-        out = np.empty((ts.size, REF_SIZE))
+        out = np.zeros((ts.size, REF_SIZE))
         for k, tk in enumerate(ts):
             evaluate_piecewise(self.breaks, self.coeffs, float(tk), out[k])
         return out

@@ -1,0 +1,156 @@
+"""The outcome of a simulation run (:class:`SimResult`), returned by
+:func:`quadmanip.sim.simulate`."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+
+from ..params import SystemParams
+from ..signals import C_NAMES, STATUS_COMMAND, STATUS_TEXT
+from ..state import Q_NAMES, V_NAMES
+from ..trajectory import PiecewiseQuintic
+from .columns import COL, CSV_COLUMNS, LOG_COLUMNS
+from .scenario import Scenario
+from .sensing import Sensing
+from .summary import EventWindow, HoldWindow, summarize, summarize_rig
+
+__all__ = ["SimResult"]
+
+_X_NAMES = Q_NAMES + V_NAMES
+
+
+@dataclass
+class SimResult:
+    """Outcome of a run: status, the logged time series and the run's context.
+
+    Attributes
+    ----------
+    status : {"completed", "diverged"}
+    message : str
+        Empty when completed; otherwise the time and the variable that stopped it.
+    log : numpy.ndarray (n, N_LOG)
+        One row per control sample, columns :data:`LOG_COLUMNS`.
+    scenario : Scenario
+    params : SystemParams
+    plan : PiecewiseQuintic or None
+        The mission's reference (None for a rig).
+    wall_time : float
+        Seconds spent in the compiled loop.
+    sensing : Sensing or None
+        The sensors and estimator of an ``estimator = "dcm"`` run (readings
+        recorded: :meth:`sensor_streams`), else None.
+    """
+
+    status: Literal["completed", "diverged"]
+    message: str
+    log: np.ndarray
+    scenario: Scenario
+    params: SystemParams
+    plan: PiecewiseQuintic | None
+    wall_time: float
+    events: list[EventWindow] = field(default_factory=list)
+    holds: list[HoldWindow] = field(default_factory=list)
+    sensing: Sensing | None = None
+
+    def sensor_streams(self) -> Any:
+        """The sensor readings of the run (:class:`~quadmanip.sensors.SensorStreams`);
+        raises ``ValueError`` for a run without sensors."""
+        if self.sensing is None:
+            raise ValueError("this run had no sensors (estimator = \"none\")")
+        return self.sensing.streams()
+
+    @property
+    def t(self) -> np.ndarray:
+        """Sample times [s]."""
+        return self.log[:, COL["t"]]
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        """Column ``name`` of the log (see :data:`LOG_COLUMNS`)."""
+        try:
+            return self.log[:, COL[name]]
+        except KeyError:
+            raise KeyError(f"no column {name!r}; columns: {', '.join(LOG_COLUMNS)}") from None
+
+    @property
+    def columns(self) -> dict[str, np.ndarray]:
+        """All columns by name."""
+        return {n: self.log[:, i] for i, n in enumerate(LOG_COLUMNS)}
+
+    @property
+    def stable(self) -> bool:
+        """True when the run reached its end without tripping the guard."""
+        return self.status == "completed"
+
+    def summary(self) -> dict[str, Any]:
+        """Figures of merit (:func:`quadmanip.sim.summary.summarize`, or
+        :func:`~quadmanip.sim.summary.summarize_rig` for a rig)."""
+        sc = self.scenario
+        if sc.is_rig:
+            out = summarize_rig(
+                self.columns, rig=sc.rig, setpoints=[(p.t, p.angle) for p in sc.setpoint],
+                band_settle=sc.rig_setup.band_settle, control_period=sc.sim.control_period,
+                status=self.status, message=self.message, wall_time=self.wall_time,
+                duration=sc.duration)
+            out.update(self._context())
+            return out
+        arm = self.params.arm
+        out = summarize(
+            self.columns, control_period=self.scenario.sim.control_period, events=self.events,
+            holds=self.holds, joint_limits=((arm.theta1_min, arm.theta1_max),
+                                            (arm.theta2_min, arm.theta2_max)),
+            status=self.status, message=self.message, wall_time=self.wall_time,
+            duration=self.scenario.duration)
+        out.update(self._context())
+        return out
+
+    def _context(self) -> dict[str, Any]:
+        sc = self.scenario
+        out: dict[str, Any] = {
+            "scenario": sc.name, "controller": sc.controller, "rig": sc.rig,
+            "rotor_model": sc.sim.rotor_model, "control_period_s": sc.sim.control_period,
+            "step_s": sc.sim.step, "estimator": sc.estimator}
+        if self.sensing is not None:
+            out["sensor_seed"] = sc.sensors.seed
+            out["sensor_readings"] = self.sensing.counts()
+        return out
+
+    def to_csv(self, path: str | Path) -> None:
+        """Write ``timeseries.csv``: exactly :data:`CSV_COLUMNS`, one row per sample."""
+        idx = [COL[c] for c in CSV_COLUMNS]
+        np.savetxt(path, self.log[:, idx], delimiter=",", header=",".join(CSV_COLUMNS),
+                   comments="", fmt="%.10g")
+
+    def write(self, out_dir: str | Path, plots: bool = True) -> list[Path]:
+        """Write ``timeseries.csv``, ``summary.json`` and (optionally) the figures."""
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        written = [out / "timeseries.csv", out / "summary.json"]
+        self.to_csv(written[0])
+        written[1].write_text(json.dumps(self.summary(), indent=2, allow_nan=True) + "\n")
+        if plots:
+            from .plots import plot_result
+
+            written += plot_result(self, out)
+        return written
+
+
+def _diverged(status: int, k_end: int, var: int, x: np.ndarray, Tc: float, log: np.ndarray,
+              sc: Scenario, params: SystemParams, plan: PiecewiseQuintic | None, wall: float,
+              events: list[EventWindow], holds: list[HoldWindow],
+              sensing: Sensing | None) -> SimResult:
+    t_fail = (k_end + 1) * Tc
+    if status == STATUS_COMMAND:
+        what = f"{STATUS_TEXT[status]} ({C_NAMES[var]})"
+        n_keep = k_end
+        t_fail = k_end * Tc
+    else:
+        what = f"{STATUS_TEXT[status]}: {_X_NAMES[var]} = {x[var]:.6g}"
+        n_keep = k_end + 1
+    msg = f"diverged at t = {t_fail:.4f} s: {what}"
+    return SimResult("diverged", msg, log[:n_keep].copy(), sc, params, plan, wall, events,
+                     holds, sensing)
