@@ -56,6 +56,7 @@ from ..params.layout import (
     P_M1,
     P_M2,
 )
+from . import _generated as _gen
 
 #: Number of bodies of the model: quadrotor, link 0, link 1, link 2 (+ payload).
 NBODY = 4
@@ -224,7 +225,7 @@ def mass_bias_nu(p, q, v_b, omega_b, qd, mp, M, h, g_b):
     """Mass matrix ``M`` (8, 8) and bias ``h`` (8,) in the generalised speeds ``nu``.
 
     ``nu = [v_b, omega_b, qd]``; ``g_b`` is gravity in {B}.  Gravity is in ``h``.
-    Joint friction is not (it is a generalised force, see :func:`forward_dynamics_kernel`).
+    Joint friction is not (it is a generalised force, see :func:`forward_dynamics_kane`).
     """
     # one work buffer instead of eight small allocations (this is the hot path)
     work = np.empty(WORK_SIZE)
@@ -381,7 +382,7 @@ def _terms_nu(p, q, v, mp):
 
 
 @njit(cache=True)
-def forward_dynamics_kernel(p, q, v, u, mp, out):
+def forward_dynamics_kane(p, q, v, u, mp, out):
     """Accelerations ``out`` (8,) = [Xdd, Ydd, Zdd, pdot, qdot, rdot, th1dd, th2dd].
 
     Parameters
@@ -421,13 +422,19 @@ def forward_dynamics_kernel(p, q, v, u, mp, out):
 
 
 @njit(cache=True)
-def mass_bias_kernel(p, q, v, mp, M_out, h_out):
+def mass_bias_kane(p, q, v, mp, M_out, h_out):
     """Mass matrix and bias forces in the public coordinates ``v = [v_I, omega_b, qd]``.
 
     ``M_out v_dot + h_out = [R_IB (0, 0, T), tau_b, tau_j - b qd]``, with
     ``M_out = S^T M_nu S`` (symmetric), ``S = diag(R_IB^T, 1, 1)``.
     """
     R, v_b, g_b, M, h = _terms_nu(p, q, v, mp)
+    public_terms(R, v, v_b, M, h, M_out, h_out)
+
+
+@njit(cache=True)
+def public_terms(R, v, v_b, M, h, M_out, h_out):
+    """``M``, ``h`` in ``nu`` (8, 8), (8,) to the public coordinates (``M_out``, ``h_out``)."""
     # h_ours = S^T (h + M[:, :3] (-(omega x v_b)))
     t0, t1, t2 = _cross(v[3], v[4], v[5], v_b[0], v_b[1], v_b[2])
     hh = np.empty(8)
@@ -466,7 +473,7 @@ def _nu_dot_from_vdot(R, v, v_b, vdot, nud):
 
 
 @njit(cache=True)
-def interaction_wrench_kernel(p, q, v, vdot, mp, out):
+def interaction_wrench_kane(p, q, v, vdot, mp, out):
     """Wrench of the whole arm (links 0, 1, 2, payload) on the quadrotor body.
 
     ``out`` (6,) = ``[F_mq (3), M_mq (3)]`` in {B}, moment about the quadrotor's CoM
@@ -535,7 +542,7 @@ def interaction_wrench_kernel(p, q, v, vdot, mp, out):
 
 
 @njit(cache=True)
-def arm_joint_terms_kernel(p, q, v, base_acc, mp, M_arm, N_arm):
+def arm_joint_terms_kane(p, q, v, base_acc, mp, M_arm, N_arm):
     """Joint-space terms of the arm (Eqs. arm1-arm2) given the base's accelerations.
 
     ``M_arm theta_dd = tau_j + N_arm`` with ``M_arm`` (2, 2) the joint block of the
@@ -563,7 +570,7 @@ def arm_joint_terms_kernel(p, q, v, base_acc, mp, M_arm, N_arm):
 
 
 @njit(cache=True)
-def energy_kernel(p, q, v, mp):
+def energy_kane(p, q, v, mp):
     """Kinetic and potential energy ``(T, V)`` [J] of the system (potential zero at Z = 0)."""
     R, v_b, g_b, M, h = _terms_nu(p, q, v, mp)
     nu = np.empty(8)
@@ -600,11 +607,11 @@ def rotor_gyro_torque(p, obar, omega_b, out):
 
 
 @njit(cache=True)
-def state_derivative(p, x, u, mp, obar, xdot):
+def state_derivative_kane(p, x, u, mp, obar, xdot):
     """Time derivative of the integrated state ``x = [q, v]`` (16,) into ``xdot``.
 
     ``q_dot = [v_I, W(phi, theta) omega_b, qd]`` and ``v_dot`` from
-    :func:`forward_dynamics_kernel` with the rotors' gyroscopic torque
+    :func:`forward_dynamics_kane` with the rotors' gyroscopic torque
     ``(-I_r q Omega_bar, I_r p Omega_bar, 0)`` (Eqs. quad_Phdd-quad_thdd) added to
     the body torque; ``obar`` is ``Omega_bar`` [rad/s] (0: no rotor gyroscopic term).
     """
@@ -624,14 +631,14 @@ def state_derivative(p, x, u, mp, obar, xdot):
         rotor_gyro_torque(p, obar, v[3:6], tg)
         for i in range(3):
             ug[1 + i] += tg[i]
-        forward_dynamics_kernel(p, q, v, ug, mp, xdot[8:])
+        forward_dynamics_kane(p, q, v, ug, mp, xdot[8:])
     else:
-        forward_dynamics_kernel(p, q, v, u, mp, xdot[8:])
+        forward_dynamics_kane(p, q, v, u, mp, xdot[8:])
 
 
 @njit(cache=True)
-def rk4_step(p, x, u, mp, obar, dt, out):
-    """One classical Runge-Kutta 4 step of :func:`state_derivative`, ``u`` and the
+def rk4_step_kane(p, x, u, mp, obar, dt, out):
+    """One classical Runge-Kutta 4 step of :func:`state_derivative_kane`, ``u`` and the
     rotor speeds (``obar``) held over the step (zero-order hold)."""
     n = x.shape[0]
     k1 = np.empty(n)
@@ -639,15 +646,193 @@ def rk4_step(p, x, u, mp, obar, dt, out):
     k3 = np.empty(n)
     k4 = np.empty(n)
     tmp = np.empty(n)
-    state_derivative(p, x, u, mp, obar, k1)
+    state_derivative_kane(p, x, u, mp, obar, k1)
     for i in range(n):
         tmp[i] = x[i] + 0.5 * dt * k1[i]
-    state_derivative(p, tmp, u, mp, obar, k2)
+    state_derivative_kane(p, tmp, u, mp, obar, k2)
     for i in range(n):
         tmp[i] = x[i] + 0.5 * dt * k2[i]
-    state_derivative(p, tmp, u, mp, obar, k3)
+    state_derivative_kane(p, tmp, u, mp, obar, k3)
     for i in range(n):
         tmp[i] = x[i] + dt * k3[i]
-    state_derivative(p, tmp, u, mp, obar, k4)
+    state_derivative_kane(p, tmp, u, mp, obar, k4)
     for i in range(n):
         out[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+
+
+# --------------------------------------------------------------------------------------
+# Entry points: the generated straight-line kernels of ._generated (tools/gen_dynamics.py).
+# The Kane kernels above (``*_kane``) are the reference they are tested against
+# (tests/dynamics/test_generated.py, 1e-12 relative); Pinocchio checks these.
+# Measured (benchmarks/bench_dynamics.py, compiled loop): one forward-dynamics
+# evaluation ~1.4 us Kane -> ~0.12 us generated; one RK4 step ~5.6 us -> ~0.6 us.
+# --------------------------------------------------------------------------------------
+
+
+@njit(cache=True, inline="always")
+def _state(q, v):
+    return (q[0], q[1], q[2], q[3], q[4], q[5], q[6], q[7],
+            v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7])
+
+
+@njit(cache=True, inline="always")
+def _state16(x):
+    return (x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7],
+            x[8], x[9], x[10], x[11], x[12], x[13], x[14], x[15])
+
+
+@njit(cache=True, inline="always")
+def _inputs(u):
+    return (u[0], u[1], u[2], u[3], u[4], u[5])
+
+
+@njit(cache=True, inline="always")
+def _ut(i, j):
+    """Position of entry (i, j) of a symmetric 8x8 in its upper triangle, row by row."""
+    if i > j:
+        i, j = j, i
+    return i * 8 - (i * (i - 1)) // 2 + j - i
+
+
+@njit(cache=True, inline="always")
+def _nu_lin(R, v, vb, a0, a1, a2):
+    """``v_b_dot = R^T a_I - omega x v_b`` with ``R`` (9-tuple, row by row)."""
+    t0, t1, t2 = _cross(v[3], v[4], v[5], vb[0], vb[1], vb[2])
+    return (R[0] * a0 + R[3] * a1 + R[6] * a2 - t0,
+            R[1] * a0 + R[4] * a1 + R[7] * a2 - t1,
+            R[2] * a0 + R[5] * a1 + R[8] * a2 - t2)
+
+
+@njit(cache=True)
+def forward_dynamics_kernel(p, q, v, u, mp, out):
+    """Accelerations ``out`` (8,) = [Xdd, Ydd, Zdd, pdot, qdot, rdot, th1dd, th2dd].
+
+    Same contract as :func:`forward_dynamics_kane` (the reference): ``p`` (P_SIZE,)
+    flat parameters, ``q``, ``v`` (8,) the state, ``u`` (6,) =
+    ``[T, tau1, tau2, tau3, tau_j1, tau_j2]``, ``mp`` the payload mass [kg].
+    """
+    a = _gen.accel(_gen.body_constants(p, mp), _state(q, v), _inputs(u))
+    for i in range(8):
+        out[i] = a[i]
+
+
+@njit(cache=True)
+def state_derivative(p, x, u, mp, obar, xdot):
+    """Time derivative of ``x = [q, v]`` (16,) into ``xdot``: ``q_dot = [v_I, W(phi,
+    theta) omega_b, qd]``, ``v_dot`` the forward dynamics with the rotors' gyroscopic
+    torque ``(-I_r q Omega_bar, I_r p Omega_bar, 0)`` (Eqs. quad_Phdd-quad_thdd) added;
+    ``obar`` = ``Omega_bar`` [rad/s].  Same contract as :func:`state_derivative_kane`."""
+    d = _gen.xdot(_gen.body_constants(p, mp), _state16(x), _inputs(u), obar)
+    for i in range(16):
+        xdot[i] = d[i]
+
+
+@njit(cache=True)
+def rk4_step(p, x, u, mp, obar, dt, out):
+    """One classical Runge-Kutta 4 step of :func:`state_derivative` (``u`` and ``obar``
+    held over the step) into ``out`` (may be ``x``).  Same contract as
+    :func:`rk4_step_kane`; the parameter-only quantities are computed once per step."""
+    r = _gen.rk4(_gen.body_constants(p, mp), _state16(x), _inputs(u), obar, dt)
+    for i in range(16):
+        out[i] = r[i]
+
+
+@njit(cache=True)
+def interaction_wrench_kernel(p, q, v, vdot, mp, out):
+    """Wrench ``out`` (6,) = ``[F_mq, M_mq]`` in {B} of the arm (links 0, 1, 2, payload)
+    on the quadrotor at the accelerations ``vdot`` (8,), public coordinates (Eq.
+    interact_f_M); same contract as :func:`interaction_wrench_kane`.
+
+    It is minus the arm-only rows 0..5 of ``M_a nu_dot + h_a``.
+    """
+    Ma, ha, R, vb = _gen.arm_terms(_gen.body_constants(p, mp), _state(q, v))
+    n0, n1, n2 = _nu_lin(R, v, vb, vdot[0], vdot[1], vdot[2])
+    nud = (n0, n1, n2, vdot[3], vdot[4], vdot[5], vdot[6], vdot[7])
+    for i in range(6):
+        s = ha[i]
+        for j in range(8):
+            s += Ma[_ut(i, j)] * nud[j]
+        out[i] = -s
+
+
+@njit(cache=True)
+def arm_joint_terms_kernel(p, q, v, base_acc, mp, M_arm, N_arm):
+    """Joint-space terms (Eqs. arm1-arm2): ``M_arm theta_dd = tau_j + N_arm`` given the
+    base's accelerations ``base_acc`` (6,) (public coordinates); same contract as
+    :func:`arm_joint_terms_kane`.  ``N = -(M_jb nu_dot_b + h_j + b qd)``."""
+    k = _gen.body_constants(p, mp)
+    Ma, ha, R, vb = _gen.arm_terms(k, _state(q, v))
+    n0, n1, n2 = _nu_lin(R, v, vb, base_acc[0], base_acc[1], base_acc[2])
+    nud = (n0, n1, n2, base_acc[3], base_acc[4], base_acc[5])
+    for i in range(2):
+        s = ha[6 + i]
+        for j in range(6):
+            s += Ma[_ut(6 + i, j)] * nud[j]
+        N_arm[i] = -s
+        M_arm[i, 0] = Ma[_ut(6 + i, 6)]
+        M_arm[i, 1] = Ma[_ut(6 + i, 7)]
+    N_arm[0] -= k[_gen.K_B1] * v[6]
+    N_arm[1] -= k[_gen.K_B2] * v[7]
+
+
+@njit(cache=True)
+def _system_terms(p, q, v, mp, M, h, R, v_b):
+    """Whole-system ``M`` (8, 8), ``h`` (8,) in ``nu`` from the generated arm terms plus
+    the quadrotor body; ``R_IB`` (3, 3) and ``v_b`` (3,) beside.  Returns the constants."""
+    k = _gen.body_constants(p, mp)
+    Ma, ha, Rt, vb = _gen.arm_terms(k, _state(q, v))
+    for i in range(8):
+        for j in range(i, 8):
+            M[i, j] = Ma[_ut(i, j)]
+            M[j, i] = M[i, j]
+        h[i] = ha[i]
+    for i in range(3):
+        v_b[i] = vb[i]
+        for j in range(3):
+            R[i, j] = Rt[3 * i + j]
+    mb = k[_gen.K_MB]
+    inertia = (k[_gen.K_IX], k[_gen.K_IY], k[_gen.K_IZ])
+    g = k[_gen.K_G]
+    w0, w1, w2 = v[3], v[4], v[5]
+    c0, c1, c2 = _cross(w0, w1, w2, vb[0], vb[1], vb[2])
+    g1, g2, g3 = _cross(w0, w1, w2, inertia[0] * w0, inertia[1] * w1, inertia[2] * w2)
+    cw = (c0, c1, c2)
+    gw = (g1, g2, g3)
+    for i in range(3):
+        M[i, i] += mb
+        M[3 + i, 3 + i] += inertia[i]
+        h[i] += mb * (cw[i] + g * R[2, i])  # m (omega x v_b - g_b), g_b = -g R^T e3
+        h[3 + i] += gw[i]
+    return k
+
+
+@njit(cache=True)
+def mass_bias_kernel(p, q, v, mp, M_out, h_out):
+    """Mass matrix and bias forces in the public coordinates ``v = [v_I, omega_b, qd]``
+    (same contract as :func:`mass_bias_kane`)."""
+    M = np.empty((8, 8))
+    h = np.empty(8)
+    R = np.empty((3, 3))
+    v_b = np.empty(3)
+    _system_terms(p, q, v, mp, M, h, R, v_b)
+    public_terms(R, v, v_b, M, h, M_out, h_out)
+
+
+@njit(cache=True)
+def energy_kernel(p, q, v, mp):
+    """Kinetic and potential energy ``(T, V)`` [J] (potential zero at Z = 0); same
+    contract as :func:`energy_kane`.  ``V = g (m_tot Z + e3^T R_IB sum_k m_k c_k)``,
+    the first moment ``sum m_k c_k`` read off ``M[0:3, 3:6] = -[m c]x``."""
+    M = np.empty((8, 8))
+    h = np.empty(8)
+    R = np.empty((3, 3))
+    v_b = np.empty(3)
+    k = _system_terms(p, q, v, mp, M, h, R, v_b)
+    nu = (v_b[0], v_b[1], v_b[2], v[3], v[4], v[5], v[6], v[7])
+    kin = 0.0
+    for i in range(8):
+        for j in range(8):
+            kin += 0.5 * nu[i] * M[i, j] * nu[j]
+    mc = (M[1, 5], -M[0, 5], M[0, 4])
+    pot = k[_gen.K_G] * (M[0, 0] * q[2] + R[2, 0] * mc[0] + R[2, 1] * mc[1] + R[2, 2] * mc[2])
+    return kin, pot
