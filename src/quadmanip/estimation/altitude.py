@@ -38,7 +38,8 @@ import numpy as np
 from numba import njit
 from pydantic import BaseModel, ConfigDict, model_validator
 
-from ._fields import gain_field as _g
+from .._fields import Real
+from .._fields import unit_field as _g
 
 # --------------------------------------------------------------------------- state layout
 A_Z = 0  #: altitude estimate [m] (inertial Z, up, ground at 0)
@@ -81,24 +82,24 @@ class AltitudeGains(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
-    omega_sonar: float = _g(3.0, unit="rad/s", gt=0, le=100,
+    omega_sonar: Real = _g(3.0, unit="rad/s", gt=0, le=100,
                             source="assumed (1 cm sonar noise: follow it closely)",
                             description="complementary filter bandwidth on the sonar")
-    omega_baro: float = _g(0.8, unit="rad/s", gt=0, le=100,
+    omega_baro: Real = _g(0.8, unit="rad/s", gt=0, le=100,
                            source="assumed (0.25 m barometer noise: lean on the IMU)",
                            description="complementary filter bandwidth on the barometer")
-    to_baro: float = _g(3.0, unit="m", gt=0, le=100,
+    to_baro: Real = _g(3.0, unit="m", gt=0, le=100,
                         source="thesis Ch. 2: barometer above 3 m (= SRF04 max range)",
                         description="hand over to the barometer above this altitude")
-    to_sonar: float = _g(2.6, unit="m", gt=0, le=100, source="assumed (0.4 m hysteresis band)",
+    to_sonar: Real = _g(2.6, unit="m", gt=0, le=100, source="assumed (0.4 m hysteresis band)",
                          description="hand back to the sonar below this altitude")
-    blend_time: float = _g(0.5, unit="s", ge=0, le=100, source="assumed",
+    blend_time: Real = _g(0.5, unit="s", ge=0, le=100, source="assumed",
                            description="duration of the weight ramp between the two sensors")
-    offset_tau: float = _g(2.0, unit="s", ge=0, le=1e4, source="assumed",
+    offset_tau: Real = _g(2.0, unit="s", ge=0, le=1e4, source="assumed",
                            description="time constant of the barometer offset tracking")
-    sonar_timeout: float = _g(0.15, unit="s", gt=0, le=10, source="assumed (3 sonar periods)",
+    sonar_timeout: Real = _g(0.15, unit="s", gt=0, le=10, source="assumed (3 sonar periods)",
                               description="sonar reading stale after this")
-    baro_timeout: float = _g(0.5, unit="s", gt=0, le=10, source="assumed",
+    baro_timeout: Real = _g(0.5, unit="s", gt=0, le=10, source="assumed",
                              description="barometer reading stale after this")
 
     @model_validator(mode="after")

@@ -50,8 +50,10 @@ import numpy as np
 from numba import njit
 from pydantic import BaseModel, ConfigDict, ValidationError
 
+from .._fields import Real
+from .._fields import unit_field as _g
+from .._validate import validation_message
 from ..errors import InputError
-from ._fields import gain_field as _g
 
 # --------------------------------------------------------------------------- state layout
 S_R = 0  #: R_ib, 9 entries row-major (body -> inertial ENU)
@@ -98,37 +100,37 @@ class DcmGains(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
-    kp_rp: float = _g(0.1, unit="rad/s per rad", ge=0, le=100,
+    kp_rp: Real = _g(0.1, unit="rad/s per rad", ge=0, le=100,
                       source="tuned on BROAD trials 02, 07 (bench_estimation.py)",
                       description="proportional gain of the accelerometer (roll/pitch) loop")
-    ki_rp: float = _g(0.005, unit="rad/s^2 per rad", ge=0, le=100,
+    ki_rp: Real = _g(0.005, unit="rad/s^2 per rad", ge=0, le=100,
                       source="tuned on BROAD trials 02, 07",
                       description="integral gain of the accelerometer loop (gyro bias)")
-    kp_yaw: float = _g(0.2, unit="rad/s per rad", ge=0, le=100,
+    kp_yaw: Real = _g(0.2, unit="rad/s per rad", ge=0, le=100,
                        source="tuned on BROAD trials 02, 07",
                        description="proportional gain of the magnetometer (yaw) loop")
-    ki_yaw: float = _g(0.003, unit="rad/s^2 per rad", ge=0, le=100,
+    ki_yaw: Real = _g(0.003, unit="rad/s^2 per rad", ge=0, le=100,
                        source="tuned on BROAD trials 02, 07",
                        description="integral gain of the magnetometer loop (z gyro bias)")
-    gravity: float = _g(9.80665, unit="m/s^2", gt=0, le=100, source="standard gravity (CGPM 1901)",
+    gravity: Real = _g(9.80665, unit="m/s^2", gt=0, le=100, source="standard gravity (CGPM 1901)",
                         description="reference norm of the accelerometer at rest")
-    acc_weight_slope: float = _g(1.0, unit="-", ge=0, le=100,
+    acc_weight_slope: Real = _g(1.0, unit="-", ge=0, le=100,
                                  source="Premerlani & Bizard 2009, Eq. 29 use 2; 1 tuned on BROAD",
                                  description="slope of the accelerometer weight versus |1 - |a|/g|")
-    omega_i_limit: float = _g(math.radians(10.0), unit="rad/s", gt=0, le=10,
+    omega_i_limit: Real = _g(math.radians(10.0), unit="rad/s", gt=0, le=10,
                               source="assumed (covers ITG3205 residual bias after calibration)",
                               description="per-axis clamp of the integral (bias) term")
-    spin_rate_limit: float = _g(math.radians(500.0), unit="rad/s", gt=0, le=100,
+    spin_rate_limit: Real = _g(math.radians(500.0), unit="rad/s", gt=0, le=100,
                                 source="assumed (ArduPilot SPIN_RATE_LIMIT is 20 deg/s)",
                                 description="integrator frozen while |gyro| exceeds this")
-    mag_min_horizontal: float = _g(0.05, unit="-", ge=0, lt=1, source="assumed",
+    mag_min_horizontal: Real = _g(0.05, unit="-", ge=0, lt=1, source="assumed",
                                    description="skip yaw correction if |m_h|/|m| is below this")
-    mag_norm_tolerance: float = _g(0.1, unit="-", gt=0, le=1e6,
+    mag_norm_tolerance: Real = _g(0.1, unit="-", gt=0, le=1e6,
                                    source="assumed; BROAD's undisturbed trials stay within ~9 % "
                                           "(99th percentile)",
                                    description="ignore magnetometer samples whose norm differs "
                                                "from the running reference by more than this")
-    mag_reference_tau: float = _g(120.0, unit="s", gt=0, le=1e6, source="assumed",
+    mag_reference_tau: Real = _g(120.0, unit="s", gt=0, le=1e6, source="assumed",
                                   description="time constant of the reference norm (a lasting "
                                               "change of field is accepted after a few of them)")
     first_order: bool = _g(False, unit="-", source="Premerlani & Bizard 2009, Eq. 17",
@@ -158,9 +160,7 @@ def make_gains(**gains: Any) -> DcmGains:
     try:
         return DcmGains(**gains)
     except ValidationError as exc:
-        err = exc.errors()[0]
-        field = ".".join(str(p) for p in err.get("loc", ())) or "gains"
-        raise InputError(f"gain {field}={err.get('input')!r}: {err.get('msg')}") from None
+        raise InputError(validation_message(exc, prefix="gains.")) from None
 
 
 def new_state() -> np.ndarray:

@@ -58,9 +58,10 @@ import numpy as np
 from numba import njit
 from pydantic import BaseModel, ConfigDict
 
+from .._fields import Real
+from .._fields import unit_field as _g
 from ..errors import InputError
 from ..state import IPHI, IPSI, ITHETA, IX, IY, IZ, NX, XV
-from ._fields import gain_field as _g
 from .altitude import (
     A_INIT,
     A_VZ,
@@ -151,40 +152,40 @@ class HorizontalGains(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
-    position_sigma: float = _g(2.55, unit="m", gt=0, le=1000,
+    position_sigma: Real = _g(2.55, unit="m", gt=0, le=1000,
                                source="= GpsSpec: 3 m CEP / 1.1774",
                                description="GPS position std per axis (filter model)")
-    velocity_sigma: float = _g(0.1, unit="m/s", gt=0, le=100,
+    velocity_sigma: Real = _g(0.1, unit="m/s", gt=0, le=100,
                                source="= GpsSpec.velocity_sigma (assumed)",
                                description="GPS velocity std per axis (filter model)")
-    accel_noise: float = _g(0.05, unit="m/s^2/sqrt(Hz)", gt=0, le=100,
+    accel_noise: Real = _g(0.05, unit="m/s^2/sqrt(Hz)", gt=0, le=100,
                             source="chosen on the thesis mission on estimates",
                             description="white noise of the predicting acceleration a_I")
-    accel_noise_unaided: float = _g(
+    accel_noise_unaided: Real = _g(
         0.3, unit="m/s^2/sqrt(Hz)", gt=0, le=100,
         source="chosen on tests/estimation's synthetic flight (GPS position only)",
         description="white noise of a_I while no GPS velocity is fresh: the gravity-only "
                     "attitude then tilts by the vehicle's acceleration / g")
-    bias_walk: float = _g(0.01, unit="m/s^2/sqrt(s)", gt=0, le=100,
+    bias_walk: Real = _g(0.01, unit="m/s^2/sqrt(s)", gt=0, le=100,
                           source="chosen on the thesis mission on estimates",
                           description="random walk of the acceleration bias (tilt error)")
-    bias0_sigma: float = _g(0.3, unit="m/s^2", gt=0, le=100,
+    bias0_sigma: Real = _g(0.3, unit="m/s^2", gt=0, le=100,
                             source="assumed (~2 deg of tilt error)",
                             description="initial std of the acceleration bias")
-    latency: float = _g(0.2, unit="s", ge=0, le=10, source="= GpsSpec.latency default",
+    latency: Real = _g(0.2, unit="s", ge=0, le=10, source="= GpsSpec.latency default",
                         description="GPS latency compensated by back-extrapolation")
-    gate: float = _g(6.0, unit="-", gt=0, le=1e6, source="assumed",
+    gate: Real = _g(6.0, unit="-", gt=0, le=1e6, source="assumed",
                      description="innovations beyond this many standard deviations are "
                                  "rejected")
     aid_attitude: bool = _g(True, unit="-", source="ArduPilot AP_AHRS_DCM (GPS acceleration)",
                             description="compare the accelerometer with the expected specific "
                                         "force (a_I - b + g) while GPS velocity is fresh")
-    aid_timeout: float = _g(2.5, unit="s", gt=0, le=100, source="assumed (2.5 fix periods)",
+    aid_timeout: Real = _g(2.5, unit="s", gt=0, le=100, source="assumed (2.5 fix periods)",
                             description="when the last velocity fix accepted is older than "
                                         "this, the attitude is not aided")
-    aid_max: float = _g(1.0, unit="m/s^2", gt=0, le=100, source="assumed (~6 deg of tilt)",
+    aid_max: Real = _g(1.0, unit="m/s^2", gt=0, le=100, source="assumed (~6 deg of tilt)",
                         description="clamp of the acceleration bias the attitude aiding uses")
-    output_tau: float = _g(0.5, unit="s", ge=0, le=100,
+    output_tau: Real = _g(0.5, unit="s", ge=0, le=100,
                            source="as PX4 EKF2's output predictor; chosen on the thesis "
                                   "mission (DFLC, FMRLC on estimates)",
                            description="the X/Y estimate handed out is predicted like the "
@@ -217,7 +218,7 @@ class NavGains(BaseModel):
     attitude: DcmGains = DcmGains()
     altitude: AltitudeGains = AltitudeGains()
     horizontal: HorizontalGains = HorizontalGains()
-    mag_timeout: float = _g(0.1, unit="s", gt=0, le=10, source="assumed (7 HMC5883L periods)",
+    mag_timeout: Real = _g(0.1, unit="s", gt=0, le=10, source="assumed (7 HMC5883L periods)",
                             description="a held magnetometer sample is used at most this long")
 
     def to_array(self) -> np.ndarray:

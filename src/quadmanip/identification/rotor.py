@@ -35,6 +35,7 @@ import numpy as np
 from numpy.typing import NDArray
 from pydantic import ValidationError
 
+from .._validate import validation_message
 from ..errors import InputError
 from ..params import ParameterError, RotorParams, SystemParams, dump_toml, params_from_dict
 from .fits import LinearFit, fit_line, fit_through_origin
@@ -151,11 +152,7 @@ class RotorIdentification:
         try:
             return RotorParams.model_validate(vals)
         except ValidationError as err:  # reworded: field, rule, and the fitted values
-            lines = []
-            for e in err.errors():
-                loc = ".".join(str(p) for p in e.get("loc", ())) or "rotor"
-                lines.append(f"{loc}: {e.get('msg', '').removeprefix('Value error, ')}")
-            detail = "; ".join(lines) or str(err)
+            detail = validation_message(err) or str(err)
             raise InputError(
                 f"identified rotor from {self.source} is refused by RotorParams: {detail} "
                 f"(fitted values: {', '.join(f'{k} = {v:.6g}' for k, v in vals.items())})"

@@ -24,6 +24,8 @@ from typing import Any
 
 from pydantic import BaseModel, ValidationError
 
+from .._fields import field_unit
+from .._validate import parse_toml, read_text, validation_message
 from ..errors import InputError
 from .layout import P_SIZE, rotor_index, to_array
 from .records import (
@@ -64,17 +66,6 @@ class ParameterError(InputError):
     """A parameter file or record is invalid; the message names key, value and rule."""
 
 
-def _format_loc(loc: tuple[Any, ...]) -> str:
-    """``rotors[1].K_F`` style key; rotors are numbered 1-4 as in the thesis."""
-    out = ""
-    for part in loc:
-        if isinstance(part, int):
-            out += f"[{part + 1}]"
-        else:
-            out += ("." if out else "") + str(part)
-    return out
-
-
 def _unit_of(loc: tuple[Any, ...]) -> str:
     """Unit and source of the field at ``loc``, for error messages."""
     model: Any = SystemParams
@@ -92,29 +83,15 @@ def _unit_of(loc: tuple[Any, ...]) -> str:
         if isinstance(ann, type) and issubclass(ann, BaseModel):
             model = ann
             continue
-        extra = info.json_schema_extra or {}
-        if isinstance(extra, dict) and "unit" in extra:
-            return f" [{extra['unit']}; {extra['source']}]"
-        return ""
+        unit, source = field_unit(info)
+        return f" [{unit}; {source}]" if unit else ""
     return ""
 
 
 def _raise_from(err: ValidationError, origin: str) -> None:
-    lines = []
-    for e in err.errors():
-        loc = tuple(e["loc"])
-        key = _format_loc(loc) or "(top level)"
-        msg = e["msg"].removeprefix("Value error, ")
-        if e["type"] == "missing":
-            lines.append(f"{key}: missing (required){_unit_of(loc)}")
-        elif e["type"] == "extra_forbidden":
-            lines.append(f"{key} = {e['input']!r}: unknown key")
-        elif isinstance(e.get("input"), dict):  # a rule across fields of a table
-            lines.append(f"{key}: {msg}")
-        else:
-            lines.append(f"{key} = {e.get('input')!r}: {msg}{_unit_of(loc)}")
-    # one line: the CLI prints it as its one-line reason
-    raise ParameterError(f"invalid parameters in {origin}: " + "; ".join(lines)) from None
+    # one line (rotors numbered 1-4 as in the thesis): the CLI prints it as its reason
+    msg = validation_message(err, one_based=True, unit_of=_unit_of)
+    raise ParameterError(f"invalid parameters in {origin}: {msg}") from None
 
 
 def params_from_dict(data: Mapping[str, Any], origin: str = "<dict>") -> SystemParams:
@@ -167,11 +144,9 @@ def load_params(source: str | Path) -> SystemParams:
             f"(allowed: {', '.join(NAMED_SETS)})"
         )
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as err:
-        raise ParameterError(f"{path}: TOML syntax error: {err}") from None
-    except UnicodeDecodeError as err:
-        raise ParameterError(f"{path}: not a UTF-8 text file ({err.reason})") from None
+        data = parse_toml(read_text(path, what="parameter file"), str(path))
+    except InputError as err:
+        raise ParameterError(str(err)) from None
     return params_from_dict(data, origin=str(path))
 
 
@@ -248,8 +223,7 @@ def describe(params: SystemParams) -> Iterator[tuple[str, float | str, str, str]
                 for i, item in enumerate(val):
                     yield from walk(item, f"{key}[{i + 1}].")
             else:
-                extra = info.json_schema_extra if isinstance(info.json_schema_extra, dict) else {}
-                yield key, val, str(extra.get("unit", "")), str(extra.get("source", ""))
+                yield key, val, *field_unit(info)
 
     yield from walk(params, "")
 

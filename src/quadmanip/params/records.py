@@ -18,20 +18,13 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from .._fields import Real
+from .._fields import unit_field as _f
+
 #: Standard gravity used to convert grams-force to newtons [m/s^2] (CGPM 1901).
 GRAM_FORCE_N = 9.80665e-3
 
 _CONFIG = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False, validate_default=True)
-
-
-def _f(default: Any = ..., *, unit: str, source: str, description: str, **constraints: Any) -> Any:
-    """A float field with unit and thesis source attached as metadata."""
-    return Field(
-        default,
-        description=description,
-        json_schema_extra={"unit": unit, "source": source},
-        **constraints,
-    )
 
 
 class BodyParams(BaseModel):
@@ -43,20 +36,20 @@ class BodyParams(BaseModel):
 
     model_config = _CONFIG
 
-    m: float = _f(unit="kg", source="Table sys_par (simulation mass)", gt=0, le=100,
+    m: Real = _f(unit="kg", source="Table sys_par (simulation mass)", gt=0, le=100,
                   description="quadrotor mass used by the model, without the arm")
-    m_measured: float | None = _f(None, unit="kg", source="Table quad_struct_par (scale)",
+    m_measured: Real | None = _f(None, unit="kg", source="Table quad_struct_par (scale)",
                                   gt=0, le=100,
                                   description="measured mass (kept for reference, not used)")
-    Ix: float = _f(unit="kg m^2", source="Table quad_struct_par", gt=0, le=10,
+    Ix: Real = _f(unit="kg m^2", source="Table quad_struct_par", gt=0, le=10,
                    description="inertia about body x at the centre of mass")
-    Iy: float = _f(unit="kg m^2", source="Table quad_struct_par", gt=0, le=10,
+    Iy: Real = _f(unit="kg m^2", source="Table quad_struct_par", gt=0, le=10,
                    description="inertia about body y at the centre of mass")
-    Iz: float = _f(unit="kg m^2", source="Table quad_struct_par", gt=0, le=10,
+    Iz: Real = _f(unit="kg m^2", source="Table quad_struct_par", gt=0, le=10,
                    description="inertia about body z at the centre of mass")
-    I_r: float = _f(unit="kg m^2", source="Table quad_struct_par", ge=0, le=1,
+    I_r: Real = _f(unit="kg m^2", source="Table quad_struct_par", ge=0, le=1,
                     description="rotor (propeller + motor bell) inertia about its spin axis")
-    d: float = _f(unit="m", source="Table quad_struct_par", gt=0, le=5,
+    d: Real = _f(unit="m", source="Table quad_struct_par", gt=0, le=5,
                   description="distance from the centre of mass to each rotor axis")
 
     @model_validator(mode="after")
@@ -89,25 +82,25 @@ class RotorParams(BaseModel):
 
     model_config = _CONFIG
 
-    a: float = _f(unit="rad^2 s^-2 us^-1", source="Table pwmvsangvel", gt=0,
+    a: Real = _f(unit="rad^2 s^-2 us^-1", source="Table pwmvsangvel", gt=0,
                   description="slope of Omega^2 vs PWM")
-    b: float = _f(unit="rad^2 s^-2", source="Table pwmvsangvel",
+    b: Real = _f(unit="rad^2 s^-2", source="Table pwmvsangvel",
                   description="offset of Omega^2 vs PWM")
-    c: float = _f(unit="N us^-1", source="Table pwmvsthrustmoment (gf, converted)", gt=0,
+    c: Real = _f(unit="N us^-1", source="Table pwmvsthrustmoment (gf, converted)", gt=0,
                   description="slope of thrust vs PWM")
-    d: float = _f(unit="N", source="Table pwmvsthrustmoment (gf, converted)",
+    d: Real = _f(unit="N", source="Table pwmvsthrustmoment (gf, converted)",
                   description="offset of thrust vs PWM")
-    e: float = _f(unit="N m us^-1", source="Table pwmvsthrustmoment", gt=0,
+    e: Real = _f(unit="N m us^-1", source="Table pwmvsthrustmoment", gt=0,
                   description="slope of drag moment vs PWM")
-    h: float = _f(unit="N m", source="Table pwmvsthrustmoment",
+    h: Real = _f(unit="N m", source="Table pwmvsthrustmoment",
                   description="offset of drag moment vs PWM")
-    K_F: float = _f(unit="N s^2 rad^-2", source="Table vales_KF_KM", gt=0, le=1,
+    K_F: Real = _f(unit="N s^2 rad^-2", source="Table vales_KF_KM", gt=0, le=1,
                     description="thrust coefficient, F = K_F Omega^2")
-    K_M: float = _f(unit="N m s^2 rad^-2", source="Table vales_KF_KM", gt=0, le=1,
+    K_M: Real = _f(unit="N m s^2 rad^-2", source="Table vales_KF_KM", gt=0, le=1,
                     description="drag-moment coefficient, M = K_M Omega^2")
-    pwm_min: float = _f(1000.0, unit="us", source="Chapter 3, Angular Speed Identification",
+    pwm_min: Real = _f(1000.0, unit="us", source="Chapter 3, Angular Speed Identification",
                         ge=500, le=3000, description="lowest PWM: motors do not turn below it")
-    pwm_max: float = _f(2000.0, unit="us", source="Chapter 3, Angular Speed Identification",
+    pwm_max: Real = _f(2000.0, unit="us", source="Chapter 3, Angular Speed Identification",
                         ge=500, le=3000, description="highest PWM: saturation above it")
 
     @model_validator(mode="before")
@@ -181,31 +174,31 @@ class ArmParams(BaseModel):
 
     model_config = _CONFIG
 
-    L0: float = _f(unit="m", source="Table sys_par", gt=0, le=5,
+    L0: Real = _f(unit="m", source="Table sys_par", gt=0, le=5,
                    description="length of link 0 (body CoM to joint 1, along -z body)")
-    L1: float = _f(unit="m", source="Table sys_par", gt=0, le=5, description="length of link 1")
-    L2: float = _f(unit="m", source="Table sys_par", gt=0, le=5, description="length of link 2")
-    m0: float = _f(unit="kg", source="Table sys_par", ge=0, le=50, description="mass of link 0")
-    m1: float = _f(unit="kg", source="Table sys_par", gt=0, le=50, description="mass of link 1")
-    m2: float = _f(unit="kg", source="Table sys_par", gt=0, le=50,
+    L1: Real = _f(unit="m", source="Table sys_par", gt=0, le=5, description="length of link 1")
+    L2: Real = _f(unit="m", source="Table sys_par", gt=0, le=5, description="length of link 2")
+    m0: Real = _f(unit="kg", source="Table sys_par", ge=0, le=50, description="mass of link 0")
+    m1: Real = _f(unit="kg", source="Table sys_par", gt=0, le=50, description="mass of link 1")
+    m2: Real = _f(unit="kg", source="Table sys_par", gt=0, le=50,
                    description="mass of link 2 with gripper (no payload)")
-    b1: float = _f(0.0, unit="N m s rad^-1", source="Eq. Tm1details (value not given: 0)", ge=0,
+    b1: Real = _f(0.0, unit="N m s rad^-1", source="Eq. Tm1details (value not given: 0)", ge=0,
                    le=100, description="viscous friction of joint 1")
-    b2: float = _f(0.0, unit="N m s rad^-1", source="Eq. Tm2details (value not given: 0)", ge=0,
+    b2: Real = _f(0.0, unit="N m s rad^-1", source="Eq. Tm2details (value not given: 0)", ge=0,
                    le=100, description="viscous friction of joint 2")
-    theta1_min: float = _f(0.0, unit="rad", source="thesis-notes (servo 180 deg)", ge=-2 * math.pi,
+    theta1_min: Real = _f(0.0, unit="rad", source="thesis-notes (servo 180 deg)", ge=-2 * math.pi,
                            le=2 * math.pi, description="lower limit of joint 1")
-    theta1_max: float = _f(math.pi, unit="rad", source="thesis-notes (servo 180 deg)",
+    theta1_max: Real = _f(math.pi, unit="rad", source="thesis-notes (servo 180 deg)",
                            ge=-2 * math.pi, le=2 * math.pi, description="upper limit of joint 1")
-    theta2_min: float = _f(-math.pi / 2, unit="rad", source="thesis-notes (servo 180 deg)",
+    theta2_min: Real = _f(-math.pi / 2, unit="rad", source="thesis-notes (servo 180 deg)",
                            ge=-2 * math.pi, le=2 * math.pi, description="lower limit of joint 2")
-    theta2_max: float = _f(math.pi / 2, unit="rad", source="thesis-notes (servo 180 deg)",
+    theta2_max: Real = _f(math.pi / 2, unit="rad", source="thesis-notes (servo 180 deg)",
                            ge=-2 * math.pi, le=2 * math.pi, description="upper limit of joint 2")
-    tau1_max: float = _f(0.63, unit="N m", source="Chapter 2 (HS-5485HB servo)", gt=0, le=100,
+    tau1_max: Real = _f(0.63, unit="N m", source="Chapter 2 (HS-5485HB servo)", gt=0, le=100,
                          description="torque limit of the joint-1 servo")
-    tau2_max: float = _f(0.32, unit="N m", source="Chapter 2 (HS-422 servo)", gt=0, le=100,
+    tau2_max: Real = _f(0.32, unit="N m", source="Chapter 2 (HS-422 servo)", gt=0, le=100,
                          description="torque limit of the joint-2 servo")
-    servo_rate_max: float = _f(math.radians(350.0), unit="rad/s", source="Chapter 2 (350 deg/s)",
+    servo_rate_max: Real = _f(math.radians(350.0), unit="rad/s", source="Chapter 2 (350 deg/s)",
                                gt=0, le=100, description="no-load servo speed (informative)")
 
     @model_validator(mode="after")
@@ -222,9 +215,9 @@ class EnvironmentParams(BaseModel):
 
     model_config = _CONFIG
 
-    g: float = _f(9.81, unit="m/s^2", source="standard value (thesis: g)", gt=0, le=30,
+    g: Real = _f(9.81, unit="m/s^2", source="standard value (thesis: g)", gt=0, le=30,
                   description="gravitational acceleration, along -Z inertial")
-    rho: float = _f(1.225, unit="kg/m^3", source="ISA sea level (Eqs. F_thrust, P_power)", gt=0,
+    rho: Real = _f(1.225, unit="kg/m^3", source="ISA sea level (Eqs. F_thrust, P_power)", gt=0,
                     le=10, description="air density")
 
 

@@ -24,7 +24,10 @@ import math
 from typing import Any
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict
+
+from .._fields import Real, field_unit
+from .._fields import unit_field as _f
 
 _CONFIG = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False, validate_default=True)
 
@@ -38,11 +41,6 @@ M_PER_PA = 1.0 / (1.225 * G0)
 DEG = math.pi / 180.0
 
 
-def _f(default: Any, *, unit: str, source: str, description: str, **kw: Any) -> Any:
-    return Field(default, description=description,
-                 json_schema_extra={"unit": unit, "source": source}, **kw)
-
-
 class _Spec(BaseModel):
     model_config = _CONFIG
 
@@ -50,10 +48,8 @@ class _Spec(BaseModel):
         """``(field, value, unit, source)`` rows for documentation and the CLI."""
         rows = []
         for name, info in type(self).model_fields.items():
-            extra = info.json_schema_extra or {}
-            assert isinstance(extra, dict)
-            rows.append((name, getattr(self, name), str(extra.get("unit", "")),
-                         str(extra.get("source", ""))))
+            unit, source = field_unit(info)
+            rows.append((name, getattr(self, name), unit, source))
         return rows
 
     def sigma_white(self, density: float) -> float:
@@ -79,24 +75,24 @@ GY_NOISE = 6
 class GyroSpec(_Spec):
     """Three-axis rate gyro (InvenSense ITG-3205)."""
 
-    rate_hz: float = _f(1.0 / THESIS_LOOP_DT, unit="Hz", gt=0, le=10000,
+    rate_hz: Real = _f(1.0 / THESIS_LOOP_DT, unit="Hz", gt=0, le=10000,
                         source="thesis Ch. 3: 1.8 ms attitude loop (IMU read every loop)",
                         description="sample rate")
-    noise_density: float = _f(0.03 * DEG, unit="rad/s/sqrt(Hz)", ge=0, le=1,
+    noise_density: Real = _f(0.03 * DEG, unit="rad/s/sqrt(Hz)", ge=0, le=1,
                               source="ITG-3205 PS-ITG-3205A-00: rate noise density 0.03 deg/s/rtHz",
                               description="white rate noise density")
-    bias_rw: float = _f(0.002 * DEG, unit="rad/s/sqrt(s)", ge=0, le=1,
+    bias_rw: Real = _f(0.002 * DEG, unit="rad/s/sqrt(s)", ge=0, le=1,
                         source="assumed (not in the datasheet)",
                         description="bias random walk")
-    bias0_sigma: float = _f(0.1 * DEG, unit="rad/s", ge=0, le=1,
+    bias0_sigma: Real = _f(0.1 * DEG, unit="rad/s", ge=0, le=1,
                             source="assumed residual after start-up averaging at rest (MultiWii) "
                                    "and warm-up drift; the datasheet ZRO tolerance is "
                                    "+-40 deg/s uncalibrated",
                             description="std of the turn-on bias drawn per axis")
-    full_scale: float = _f(2000.0 * DEG, unit="rad/s", gt=0,
+    full_scale: Real = _f(2000.0 * DEG, unit="rad/s", gt=0,
                        source="ITG-3205 PS-ITG-3205A-00: full scale +-2000 deg/s",
                        description="full-scale range")
-    lsb: float = _f(DEG / 14.375, unit="rad/s", ge=0,
+    lsb: Real = _f(DEG / 14.375, unit="rad/s", ge=0,
                     source="ITG-3205 PS-ITG-3205A-00: 14.375 LSB/(deg/s)",
                     description="quantisation step")
 
@@ -132,23 +128,23 @@ AC_NOISE = 6  #: standard normals per sample: white (3), bias walk (3)
 class AccelSpec(_Spec):
     """Three-axis accelerometer (Bosch BMA180), measuring specific force."""
 
-    rate_hz: float = _f(1.0 / THESIS_LOOP_DT, unit="Hz", gt=0, le=10000,
+    rate_hz: Real = _f(1.0 / THESIS_LOOP_DT, unit="Hz", gt=0, le=10000,
                         source="thesis Ch. 3: 1.8 ms loop", description="sample rate")
-    noise_density: float = _f(150e-6 * G0, unit="m/s^2/sqrt(Hz)", ge=0, le=10,
+    noise_density: Real = _f(150e-6 * G0, unit="m/s^2/sqrt(Hz)", ge=0, le=10,
                               source="BMA180 BST-BMA180-DS000-07: 150 ug/rtHz (low-noise mode)",
                               description="white noise density")
-    bias_rw: float = _f(0.0, unit="m/s^2/sqrt(s)", ge=0, le=10, source="assumed (none)",
+    bias_rw: Real = _f(0.0, unit="m/s^2/sqrt(s)", ge=0, le=10, source="assumed (none)",
                         description="bias random walk")
-    bias0_sigma: float = _f(0.01 * G0, unit="m/s^2", ge=0, le=10,
+    bias0_sigma: Real = _f(0.01 * G0, unit="m/s^2", ge=0, le=10,
                             source="assumed residual after level calibration (10 mg)",
                             description="std of the turn-on bias per axis")
-    full_scale: float = _f(8.0 * G0, unit="m/s^2", gt=0,
+    full_scale: Real = _f(8.0 * G0, unit="m/s^2", gt=0,
                        source="assumed +-8 g range setting (BMA180 offers 1..16 g)",
                        description="full-scale range")
-    lsb: float = _f(0.99e-3 * G0, unit="m/s^2", ge=0,
+    lsb: Real = _f(0.99e-3 * G0, unit="m/s^2", ge=0,
                     source="BMA180 BST-BMA180-DS000-07: 0.99 mg/LSB at +-8 g (14 bit)",
                     description="quantisation step")
-    gravity: float = _f(G0, unit="m/s^2", gt=0, source="standard gravity",
+    gravity: Real = _f(G0, unit="m/s^2", gt=0, source="standard gravity",
                         description="gravity magnitude (g_I = (0, 0, -g))")
 
     def to_array(self) -> np.ndarray:
@@ -186,24 +182,24 @@ _B_INCL = 44.0 * DEG
 class MagSpec(_Spec):
     """Three-axis magnetometer (Honeywell HMC5883L)."""
 
-    rate_hz: float = _f(75.0, unit="Hz", gt=0, le=1000,
+    rate_hz: Real = _f(75.0, unit="Hz", gt=0, le=1000,
                         source="HMC5883L datasheet: 75 Hz highest continuous output rate",
                         description="sample rate")
-    field_enu: tuple[float, float, float] = _f(
+    field_enu: tuple[Real, Real, Real] = _f(
         (0.0, _B_TOTAL * math.cos(_B_INCL), -_B_TOTAL * math.sin(_B_INCL)), unit="T",
         source="assumed: Alexandria ~43 uT, inclination ~44 deg; east = 0 because the "
                "inertial y axis is magnetic north by definition",
         description="earth field in the inertial ENU frame")
-    hard_iron: tuple[float, float, float] = _f(
+    hard_iron: tuple[Real, Real, Real] = _f(
         (0.0, 0.0, 0.0), unit="T", source="assumed calibrated (MultiWii mag calibration)",
         description="hard-iron offset added in body axes")
-    noise_sigma: float = _f(2e-3 * 1e-4, unit="T", ge=0, le=1e-3,
+    noise_sigma: Real = _f(2e-3 * 1e-4, unit="T", ge=0, le=1e-3,
                             source="HMC5883L datasheet: noise floor 2 mGauss (std)",
                             description="per-sample white noise std")
-    full_scale: float = _f(1.3e-4, unit="T", gt=0,
+    full_scale: Real = _f(1.3e-4, unit="T", gt=0,
                        source="HMC5883L datasheet: +-1.3 Gauss default gain",
                        description="full-scale range")
-    lsb: float = _f(1e-4 / 1090.0, unit="T", ge=0,
+    lsb: Real = _f(1e-4 / 1090.0, unit="T", ge=0,
                     source="HMC5883L datasheet: 1090 LSB/Gauss at +-1.3 Ga",
                     description="quantisation step")
 
@@ -233,23 +229,23 @@ BA_NOISE = 2  #: standard normals per sample: white, drift walk
 class BaroSpec(_Spec):
     """Barometric altimeter (Bosch BMP085), output as altitude above the take-off point."""
 
-    rate_hz: float = _f(25.0, unit="Hz", gt=0, le=200,
+    rate_hz: Real = _f(25.0, unit="Hz", gt=0, le=200,
                         source="assumed: BMP085 ultra-high-resolution conversion 25.5 ms + "
                                "temperature 4.5 ms -> ~30 Hz at most",
                         description="sample rate")
-    noise_sigma: float = _f(0.25, unit="m", ge=0, le=100,
+    noise_sigma: Real = _f(0.25, unit="m", ge=0, le=100,
                             source="BMP085 BST-BMP085-DS000: RMS noise 0.03 hPa = 0.25 m "
                                    "(ultra high resolution mode)",
                             description="altitude noise std")
-    lsb: float = _f(M_PER_PA, unit="m", ge=0,
+    lsb: Real = _f(M_PER_PA, unit="m", ge=0,
                     source="BMP085: pressure resolution 1 Pa = 0.083 m at sea level (ISA)",
                     description="altitude quantisation step")
-    offset: float = _f(0.0, unit="m", source="assumed (zeroed at take-off)",
+    offset: Real = _f(0.0, unit="m", source="assumed (zeroed at take-off)",
                        description="constant altitude offset")
-    drift_rw: float = _f(0.01, unit="m/sqrt(s)", ge=0, le=10,
+    drift_rw: Real = _f(0.01, unit="m/sqrt(s)", ge=0, le=10,
                          source="assumed (weather/temperature drift)",
                          description="altitude drift random walk")
-    offset0_sigma: float = _f(0.0, unit="m", ge=0, le=1000, source="assumed",
+    offset0_sigma: Real = _f(0.0, unit="m", ge=0, le=1000, source="assumed",
                               description="std of a random initial drift")
 
     def to_array(self) -> np.ndarray:
@@ -282,23 +278,23 @@ SO_NOISE = 1  #: standard normals per sample
 class SonarSpec(_Spec):
     """Ultrasonic range finder (Devantech SRF04) looking down along body -z."""
 
-    rate_hz: float = _f(20.0, unit="Hz", gt=0, le=100,
+    rate_hz: Real = _f(20.0, unit="Hz", gt=0, le=100,
                         source="assumed: SRF04 needs >= 10 ms between pings; 50 ms cycle "
                                "(echo timeout) as Devantech recommends",
                         description="sample rate")
-    min_range: float = _f(0.03, unit="m", ge=0, source="SRF04 technical specification: 3 cm",
+    min_range: Real = _f(0.03, unit="m", ge=0, source="SRF04 technical specification: 3 cm",
                           description="minimum range")
-    max_range: float = _f(3.0, unit="m", gt=0, source="SRF04 technical specification: 3 m",
+    max_range: Real = _f(3.0, unit="m", gt=0, source="SRF04 technical specification: 3 m",
                           description="maximum range")
-    noise_sigma: float = _f(0.01, unit="m", ge=0, le=1,
+    noise_sigma: Real = _f(0.01, unit="m", ge=0, le=1,
                             source="assumed (thesis: 'sensitive ... in range of 1 cm')",
                             description="range noise std")
-    lsb: float = _f(0.0, unit="m", ge=0, source="assumed (pulse timing, finer than the noise)",
+    lsb: Real = _f(0.0, unit="m", ge=0, source="assumed (pulse timing, finer than the noise)",
                     description="range quantisation")
-    beam_half_angle: float = _f(15.0 * DEG, unit="rad", gt=0, lt=math.pi / 2,
+    beam_half_angle: Real = _f(15.0 * DEG, unit="rad", gt=0, lt=math.pi / 2,
                                 source="assumed (SRF04 beam ~30 deg wide)",
                                 description="tilt beyond which no echo returns")
-    ground_z: float = _f(0.0, unit="m", source="assumed flat ground at Z = 0",
+    ground_z: Real = _f(0.0, unit="m", source="assumed flat ground at Z = 0",
                          description="ground height")
 
     def to_array(self) -> np.ndarray:
@@ -334,18 +330,18 @@ GPS_REC = 4  #: ring-buffer record: t, X, Y, Z
 class GpsSpec(_Spec):
     """GPS receiver (Skylab SKM53, NMEA-0183), output as local ENU position."""
 
-    rate_hz: float = _f(1.0, unit="Hz", gt=0, le=50,
+    rate_hz: Real = _f(1.0, unit="Hz", gt=0, le=50,
                         source="SKM53 datasheet: 1 Hz update rate (default)",
                         description="fix rate")
-    cep: float = _f(3.0, unit="m", ge=0, le=1000, source="SKM53 datasheet: < 3 m CEP",
+    cep: Real = _f(3.0, unit="m", ge=0, le=1000, source="SKM53 datasheet: < 3 m CEP",
                     description="horizontal circular error probable (50 %)")
-    sigma_v: float = _f(5.0, unit="m", ge=0, le=1000,
+    sigma_v: Real = _f(5.0, unit="m", ge=0, le=1000,
                         source="assumed (vertical ~1.5-2x horizontal)",
                         description="vertical error std")
-    latency: float = _f(0.2, unit="s", ge=0, le=10,
+    latency: Real = _f(0.2, unit="s", ge=0, le=10,
                         source="assumed: NMEA sentences at 9600 baud (~0.15 s) + processing",
                         description="fix latency")
-    correlation_time: float = _f(0.0, unit="s", ge=0, le=1e5,
+    correlation_time: Real = _f(0.0, unit="s", ge=0, le=1e5,
                                  source="assumed white (0); real GPS errors correlate over "
                                         "minutes",
                                  description="Gauss-Markov correlation time of the error")
@@ -353,7 +349,7 @@ class GpsSpec(_Spec):
                         source="NMEA-0183 RMC speed and course over ground (SKM53 outputs RMC)",
                         description="the receiver reports the horizontal velocity (the "
                                     "simulator's GPS; SensorStreams carry positions only)")
-    velocity_sigma: float = _f(0.1, unit="m/s", ge=0, le=100,
+    velocity_sigma: Real = _f(0.1, unit="m/s", ge=0, le=100,
                                source="assumed: 0.1 m/s, typical of MediaTek MT3329-class "
                                       "receivers such as the SKM53 (Doppler)",
                                description="horizontal velocity error std per axis (white)")

@@ -17,6 +17,7 @@ from collections.abc import Callable
 import numpy as np
 from pydantic import ValidationError
 
+from .._validate import validation_message
 from ..allocation import ROTOR_MODELS, OmegaMixer
 from ..control.attitude import AT_NSTATE, AttitudeGains
 from ..errors import InputError
@@ -39,10 +40,9 @@ def rig_gains(scenario: Scenario) -> AttitudeGains:
     try:
         return AttitudeGains.model_validate(dict(scenario.gains))
     except ValidationError as err:
-        first = err.errors()[0]
-        key = ".".join(str(x) for x in first["loc"])
-        raise InputError(f"gains.{key} = {first.get('input')!r}: {first['msg']} "
-                         "(rig gains: phi, theta, psi = [Kp, Kd, Ki], integral_limit)") from None
+        raise InputError(validation_message(err, prefix="gains.")
+                         + " (rig gains: phi, theta, psi = [Kp, Kd, Ki], integral_limit)"
+                         ) from None
 
 
 def simulate_rig(sc: Scenario, *, progress: Callable[[float], None] | None = None):

@@ -42,14 +42,16 @@ A bad file is refused before the run, naming the key and the reason.
 from __future__ import annotations
 
 import math
-import tomllib
+import warnings
 from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from ..errors import InputError
+from .._fields import Count, Real
+from .._validate import parse_toml, read_text, validation_message
+from ..errors import InputError, QuadmanipWarning
 from ..params import NAMED_SETS, SystemParams, load_params, with_overrides
 from ..sensors import (
     AccelSpec,
@@ -96,19 +98,19 @@ class TargetSpec(BaseModel):
     """One end-effector pose target (Chapter 5, Trajectory Generation)."""
 
     model_config = _CFG
-    t_start: float | None = Field(None, ge=0, description="s; default: previous t_arrive")
-    t_arrive: float = Field(gt=0, description="s")
-    position: tuple[float, float, float] = Field(description="m, inertial frame")
-    orientation: tuple[float, float, float] = Field(description="rad, ZYX phi, theta, psi")
+    t_start: Real | None = Field(None, ge=0, description="s; default: previous t_arrive")
+    t_arrive: Real = Field(gt=0, description="s")
+    position: tuple[Real, Real, Real] = Field(description="m, inertial frame")
+    orientation: tuple[Real, Real, Real] = Field(description="rad, ZYX phi, theta, psi")
 
 
 class PayloadSpec(BaseModel):
     """A payload picked (and optionally placed) by the gripper at link 2's tip."""
 
     model_config = _CFG
-    mass: float = Field(gt=0, le=10, description="kg")
-    pick: float = Field(ge=0, description="s")
-    place: float | None = Field(None, description="s; None: kept to the end")
+    mass: Real = Field(gt=0, le=10, description="kg")
+    pick: Real = Field(ge=0, description="s")
+    place: Real | None = Field(None, description="s; None: kept to the end")
 
     @model_validator(mode="after")
     def _order(self) -> PayloadSpec:
@@ -121,9 +123,9 @@ class InitialSpec(BaseModel):
     """Initial state (default: hover at the origin with the arm hanging)."""
 
     model_config = _CFG
-    q: tuple[float, ...] = Field((0.0, 0.0, 0.0, 0.0, 0.0, 0.0, math.pi / 2, 0.0),
+    q: tuple[Real, ...] = Field((0.0, 0.0, 0.0, 0.0, 0.0, 0.0, math.pi / 2, 0.0),
                                  description="[X, Y, Z, phi, theta, psi, theta1, theta2]")
-    v: tuple[float, ...] = Field((0.0,) * NV, description="[Xd, Yd, Zd, p, q, r, th1d, th2d]")
+    v: tuple[Real, ...] = Field((0.0,) * NV, description="[Xd, Yd, Zd, p, q, r, th1d, th2d]")
 
     @model_validator(mode="after")
     def _sizes(self) -> InitialSpec:
@@ -139,7 +141,7 @@ class ParamsSpec(BaseModel):
 
     model_config = _CFG
     file: str = Field("thesis", description=f"TOML path or a named set ({', '.join(NAMED_SETS)})")
-    overrides: dict[str, float] = Field(default_factory=dict,
+    overrides: dict[str, Real] = Field(default_factory=dict,
                                         description='dotted keys, e.g. "arm.b1" = 0.01')
 
 
@@ -153,14 +155,14 @@ class SimSpec(BaseModel):
 
     model_config = _CFG
     # halving the default step moves the thesis mission's end-effector path by ~3e-10 m
-    step: float = Field(1.8e-3, gt=0, le=0.1, description="RK4 step, s")
-    control_period: float = Field(1.8e-3, gt=0, le=1.0,
+    step: Real = Field(1.8e-3, gt=0, le=0.1, description="RK4 step, s")
+    control_period: Real = Field(1.8e-3, gt=0, le=1.0,
                                   description="s (the thesis's on-board loop: 1.8 ms)")
     rotor_model: Literal["omega", "pwm"] = "omega"
-    max_tilt: float = Field(1.5, gt=0, le=1.57, description="guard on |phi|, |theta|, rad")
-    max_position: float = Field(1e4, gt=0, description="guard on |X|, |Y|, |Z|, m")
-    max_speed: float = Field(1e3, gt=0, description="guard on |velocity|, m/s")
-    max_rate: float = Field(200.0, gt=0, description="guard on body and joint rates, rad/s")
+    max_tilt: Real = Field(1.5, gt=0, le=1.57, description="guard on |phi|, |theta|, rad")
+    max_position: Real = Field(1e4, gt=0, description="guard on |X|, |Y|, |Z|, m")
+    max_speed: Real = Field(1e3, gt=0, description="guard on |velocity|, m/s")
+    max_rate: Real = Field(200.0, gt=0, description="guard on body and joint rates, rad/s")
 
     @model_validator(mode="after")
     def _divides(self) -> SimSpec:
@@ -193,9 +195,9 @@ class SensorsSpec(BaseModel):
     """
 
     model_config = _CFG
-    seed: int = Field(0, ge=0, description="seed of the numpy Generator of the sensor noise")
+    seed: Count = Field(0, ge=0, description="seed of the numpy Generator of the sensor noise")
     noiseless: bool = False
-    preflight: float = Field(10.0, ge=0, le=600,
+    preflight: Real = Field(10.0, ge=0, le=600,
                              description="s the estimator runs before t = 0 with the vehicle "
                                          "at rest at its initial state (board on the pad); "
                                          "rounded to whole integration steps")
@@ -220,24 +222,24 @@ class SetpointSpec(BaseModel):
     """A step of a rig's reference angle: from ``t`` on, the angle is ``angle``."""
 
     model_config = _CFG
-    t: float = Field(ge=0, description="s")
-    angle: float = Field(ge=-math.pi, le=math.pi, description="rad")
+    t: Real = Field(ge=0, description="s")
+    angle: Real = Field(ge=-math.pi, le=math.pi, description="rad")
 
 
 class RigSpec(BaseModel):
     """A test rig's set-up (thesis Chapter 3, "Testing and Results")."""
 
     model_config = _CFG
-    initial_angle: float = Field(0.0, ge=-math.pi, le=math.pi,
+    initial_angle: Real = Field(0.0, ge=-math.pi, le=math.pi,
                                  description="rad, the free angle at t = 0 (at rest)")
-    thrust: float | None = Field(None, ge=0, le=100,
+    thrust: Real | None = Field(None, ge=0, le=100,
                                  description="N, collective thrust held; default the "
                                              "quadrotor's weight m g (hover)")
-    damping: float = Field(0.0, ge=0, le=10, description="N m s/rad, viscous friction of the "
+    damping: Real = Field(0.0, ge=0, le=10, description="N m s/rad, viscous friction of the "
                                                           "pivot or bearing")
-    height: float = Field(0.5, gt=0, le=100, description="m, Z of the pivot (the sonar and "
+    height: Real = Field(0.5, gt=0, le=100, description="m, Z of the pivot (the sonar and "
                                                          "barometer see it)")
-    band_settle: float = Field(10.0, ge=0, description="s after the last setpoint change "
+    band_settle: Real = Field(10.0, ge=0, description="s after the last setpoint change "
                                                        "before the oscillation band is taken")
 
 
@@ -246,7 +248,7 @@ class Scenario(BaseModel):
 
     model_config = _CFG
     name: str = Field(min_length=1)
-    duration: float = Field(gt=0, le=1e5, description="s")
+    duration: Real = Field(gt=0, le=1e5, description="s")
     controller: Literal["fbl", "dflc", "fmrlc"] = "fbl"
     target: tuple[TargetSpec, ...] = ()
     payload: tuple[PayloadSpec, ...] = ()
@@ -276,15 +278,13 @@ class Scenario(BaseModel):
 
         return NavGains.model_validate(dict(self.estimator_gains))
 
-    @model_validator(mode="after")
     def _estimator(self) -> Scenario:
         try:
             self.nav_gains()
         except ValidationError as err:
-            raise ValueError("estimator_gains: " + _format(err).replace("\n  ", "; ")) from None
+            raise ValueError(validation_message(err, prefix="estimator_gains.")) from None
         return self
 
-    @model_validator(mode="after")
     def _rig(self) -> Scenario:
         if not self.is_rig:
             if not self.target:
@@ -323,7 +323,6 @@ class Scenario(BaseModel):
                                      f"{self.rig} rig's bracket allows |angle| <= 1.2 rad")
         return self
 
-    @model_validator(mode="after")
     def _times(self) -> Scenario:
         t_prev = 0.0
         for i, tg in enumerate(self.target):
@@ -349,6 +348,29 @@ class Scenario(BaseModel):
             t_free = pl.place if pl.place is not None else math.inf
         return self
 
+    @model_validator(mode="after")
+    def _all_checks(self) -> Scenario:
+        """Every cross-field rule and every pre-run check; all problems on one line."""
+        from .checks import scenario_problems
+
+        problems = []
+        for check in (self._estimator, self._rig, self._times, self._gains_layout):
+            try:
+                check()
+            except ValueError as err:
+                problems.append(str(err))
+        if not problems:  # the pre-run checks assume a coherent file
+            problems = scenario_problems(self)
+        if problems:
+            raise ValueError("; ".join(problems))
+        return self
+
+    def unused_tables(self) -> list[str]:
+        """Tables given but not used by this run (warned by :func:`load_scenario`)."""
+        from .checks import unused_tables
+
+        return unused_tables(self)
+
     def controller_gains(self) -> dict[str, Any]:
         """The gain overrides of the scenario's controller.
 
@@ -362,7 +384,6 @@ class Scenario(BaseModel):
             return dict(self.gains)
         return dict(self.gains.get(self.controller, {}))
 
-    @model_validator(mode="after")
     def _gains_layout(self) -> Scenario:
         per = [k for k in self.gains if k in _CONTROLLER_NAMES]
         if per:
@@ -392,29 +413,11 @@ class Scenario(BaseModel):
         return _validate({**self.model_dump(), "controller": controller}, "with_controller")
 
 
-def _format(err: ValidationError) -> str:
-    lines = []
-    for e in err.errors():
-        loc = ""
-        for part in e["loc"]:
-            loc += f"[{part}]" if isinstance(part, int) else ("." if loc else "") + str(part)
-        msg = e["msg"].removeprefix("Value error, ")
-        if e["type"] == "missing":
-            lines.append(f"{loc}: missing (required)")
-        elif e["type"] == "extra_forbidden":
-            lines.append(f"{loc}: unknown key")
-        else:
-            shown = e.get("input")
-            lines.append(f"{loc or '(top level)'} = {shown!r}: {msg}" if loc
-                         else f"{msg}")
-    return "\n  ".join(lines)
-
-
 def _validate(data: dict[str, Any], origin: str) -> Scenario:
     try:
         return Scenario.model_validate(data)
     except ValidationError as err:
-        raise ScenarioError(f"invalid scenario {origin}:\n  {_format(err)}") from None
+        raise ScenarioError(f"invalid scenario {origin}: {validation_message(err)}") from None
 
 
 def load_scenario(source: str | Path) -> Scenario:
@@ -434,13 +437,32 @@ def load_scenario(source: str | Path) -> Scenario:
         if not path.is_file():
             raise ScenarioError(f"scenario {str(source)!r}: no such file, and not a built-in "
                                 f"scenario (allowed: {', '.join(BUILTIN_SCENARIOS)})")
-        text = path.read_text("utf-8")
+        try:
+            text = read_text(path, what="scenario")
+        except InputError as err:
+            raise ScenarioError(str(err)) from None
         origin = str(path)
     try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        raise ScenarioError(f"{origin}: TOML syntax error: {err}") from None
-    return _validate(data, origin)
+        data = parse_toml(text, origin)
+    except InputError as err:
+        raise ScenarioError(str(err)) from None
+    if not isinstance(source, str) or source not in BUILTIN_SCENARIOS:
+        _resolve_params_file(data, Path(source).parent)
+    sc = _validate(data, origin)
+    for note in sc.unused_tables():
+        warnings.warn(f"{origin}: {note}", QuadmanipWarning, stacklevel=2)
+    return sc
+
+
+def _resolve_params_file(data: dict[str, Any], folder: Path) -> None:
+    """A relative ``[params] file`` is relative to the scenario's folder (not the current
+    one), so a scenario and its parameter set can be moved, and run from anywhere."""
+    table = data.get("params")
+    if not isinstance(table, dict):
+        return
+    f = table.get("file")
+    if isinstance(f, str) and f not in NAMED_SETS and not Path(f).is_absolute():
+        table["file"] = str(folder / f)
 
 
 def default_scenario() -> Scenario:
