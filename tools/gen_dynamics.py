@@ -315,16 +315,106 @@ def _matrix_block(M, h, prefix: str, known_linear: bool):
     return lines, Mname, zero
 
 
+def _accel_parts():
+    """Statement lines of the forward dynamics: (M and h, solve), and the arm block."""
+    M, h, M_a, h_a, _ = derive()
+    fd_lines, Mname, zero = _matrix_block(M, h, "t", known_linear=True)
+    ar = _matrix_block(M_a, h_a, "a", known_linear=False)
+    rhs = ["-h0", "-h1", "tau0 - h2", "tau1 - h3", "tau2 - h4", "tau3 - h5",
+           "tau4 - k_b1 * qd0 - h6", "tau5 - k_b2 * qd1 - h7"]
+    return fd_lines, _solve_lines(Mname, zero, rhs), ar
+
+
+def generate_c() -> str:
+    """The same forward dynamics and RK4 step as C (for the benchmark's arithmetic floor).
+
+    The statements are those of :func:`generate` (same CSE, same solve), declared
+    ``const double``; ``k`` is the tuple of ``body_constants`` as an array.
+    """
+    fd_lines, solve, _ = _accel_parts()
+
+    def c(line: str) -> str:
+        lhs, rhs = line.strip().split(" = ", 1)
+        rhs = rhs.replace("math.", "").replace(" and ", " && ")
+        typ = "const int" if lhs == "ok" else "const double"
+        return f"    {typ} {lhs} = {rhs};"
+
+    body = [c(ln) for ln in _kinematic_prologue() + fd_lines + solve]
+    # y0..y4 are updated in place by the forward substitution: make them mutable
+    body = [ln.replace("const double y", "double y") if re.match(r"    const double y\d = y", ln)
+            is None else ln.replace("const double ", "") for ln in body]
+    kdecl = "\n".join(f"    const double {n} = k[{i}];" for i, n in enumerate(_KNAMES))
+    L = ["#include <math.h>", "",
+         "static void accel(const double *k, const double *x, const double *tau, double *out)",
+         "{", kdecl] + [f"    const double tau{i} = tau[{i}];" for i in range(6)] + body + [
+        "    if (!ok) { for (int i = 0; i < 8; i++) out[i] = NAN; return; }",
+        "    const double ab0 = nud0 + w1 * vb2 - w2 * vb1;",
+        "    const double ab1 = nud1 + w2 * vb0 - w0 * vb2;",
+        "    const double ab2 = nud2 + w0 * vb1 - w1 * vb0;",
+        "    out[0] = r00 * ab0 + r01 * ab1 + r02 * ab2;",
+        "    out[1] = r10 * ab0 + r11 * ab1 + r12 * ab2;",
+        "    out[2] = r20 * ab0 + r21 * ab1 + r22 * ab2;",
+        "    out[3] = nud3; out[4] = nud4; out[5] = nud5; out[6] = nud6; out[7] = nud7;",
+        "}", "",
+        "static void xdot(const double *k, const double *x, const double *u, double obar,",
+        "                 double *d)",
+        "{",
+        "    const double cf = cos(x[3]), sf = sin(x[3]), ct = cos(x[4]), tt = tan(x[4]);",
+        f"    const double ir = k[{_KNAMES.index('k_ir')}];",
+        "    const double tau[6] = {u[0], u[1] - ir * x[12] * obar, u[2] + ir * x[11] * obar,",
+        "                           u[3], u[4], u[5]};",
+        "    const double e = sf * x[12] + cf * x[13];",
+        "    d[0] = x[8]; d[1] = x[9]; d[2] = x[10];",
+        "    d[3] = x[11] + e * tt; d[4] = cf * x[12] - sf * x[13]; d[5] = e / ct;",
+        "    d[6] = x[14]; d[7] = x[15];",
+        "    accel(k, x, tau, d + 8);",
+        "}", "",
+        "void rk4(const double *k, const double *x, const double *u, double obar, double dt,",
+        "         double *out)",
+        "{",
+        "    double k1[16], k2[16], k3[16], k4[16], t[16];",
+        "    xdot(k, x, u, obar, k1);",
+        "    for (int i = 0; i < 16; i++) t[i] = x[i] + 0.5 * dt * k1[i];",
+        "    xdot(k, t, u, obar, k2);",
+        "    for (int i = 0; i < 16; i++) t[i] = x[i] + 0.5 * dt * k2[i];",
+        "    xdot(k, t, u, obar, k3);",
+        "    for (int i = 0; i < 16; i++) t[i] = x[i] + dt * k3[i];",
+        "    xdot(k, t, u, obar, k4);",
+        "    for (int i = 0; i < 16; i++)",
+        "        out[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);",
+        "}", "",
+        "/* timing loops: perturb the state so that nothing is hoisted */",
+        "double bench_accel(const double *k, const double *x0, const double *tau, long n)",
+        "{",
+        "    double x[16], out[8], acc = 0.0;",
+        "    for (int i = 0; i < 16; i++) x[i] = x0[i];",
+        "    for (long i = 0; i < n; i++) {",
+        "        x[15] = x0[15] + 1e-9 * (double)i;",
+        "        accel(k, x, tau, out);",
+        "        acc += out[7];",
+        "    }",
+        "    return acc;",
+        "}", "",
+        "double bench_rk4(const double *k, const double *x0, const double *u, double obar,",
+        "                 double dt, long n)",
+        "{",
+        "    double x[16], out[16], acc = 0.0;",
+        "    for (int i = 0; i < 16; i++) x[i] = x0[i];",
+        "    for (long i = 0; i < n; i++) {",
+        "        x[15] = x0[15] + 1e-9 * (double)i;",
+        "        rk4(k, x, u, obar, dt, out);",
+        "        acc += out[15];",
+        "    }",
+        "    return acc;",
+        "}", ""]
+    return "\n".join(L)
+
+
 def generate() -> str:
     """The generated module's text."""
     import sympy as sp
 
-    M, h, M_a, h_a, _ = derive()
-    fd_lines, Mname, zero = _matrix_block(M, h, "t", known_linear=True)
-    ar_lines, Aname, azero = _matrix_block(M_a, h_a, "a", known_linear=False)
-    rhs = ["-h0", "-h1", "tau0 - h2", "tau1 - h3", "tau2 - h4", "tau3 - h5",
-           "tau4 - k_b1 * qd0 - h6", "tau5 - k_b2 * qd1 - h7"]
-    solve = _solve_lines(Mname, zero, rhs)
+    fd_lines, solve, (ar_lines, Aname, azero) = _accel_parts()
     n_fd = _count_flops(fd_lines) + _count_flops(solve)
     n_ar = _count_flops(ar_lines)
     arm_entries = [(i, j) for i in range(8) for j in range(i, 8)]
