@@ -180,3 +180,22 @@ def test_bias_forces_and_energy_match_pinocchio(payload):
                                     rel=1e-12)
         assert pot == pytest.approx(pin.computePotentialEnergy(model, data, q_pin), rel=1e-10,
                                     abs=1e-10)
+
+
+@pytest.mark.parametrize("payload", [0.0, 0.2])
+def test_kane_reference_matches_pinocchio(payload):
+    """The reference the generated kernels are checked against is itself checked here
+    (the public functions above run the generated path)."""
+    from quadmanip.dynamics._kernels import forward_dynamics_kane
+    from quadmanip.params.layout import params_array
+
+    params = with_overrides(thesis(), {"arm.b1": 0.013, "arm.b2": 0.007})
+    model, data = build_model(params, payload)
+    p = params_array(params)
+    rng = np.random.default_rng(31 + int(payload * 10))
+    out = np.empty(8)
+    for _ in range(100):
+        q, v, u = random_case(rng)
+        forward_dynamics_kane(p, q, v, u, payload, out)
+        ref = pin_accel(model, data, params, q, v, u)
+        np.testing.assert_allclose(out, ref, rtol=1e-9, atol=1e-9)
