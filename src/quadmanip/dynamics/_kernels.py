@@ -30,6 +30,15 @@ point mass at its tip follow Eqs. (I22new)-(rc22new), which are exact for a poin
 mass on a rod whose inertia has no axial part.
 
 All kernels take the flat parameter vector of :mod:`quadmanip.params.layout`.
+
+Generated kernels
+-----------------
+The entry points (``forward_dynamics_kernel``, ``state_derivative``, ``rk4_step``,
+``interaction_wrench_kernel``, ``arm_joint_terms_kernel``, ``mass_bias_kernel``,
+``energy_kernel``, at the end of this module) run the straight-line code that
+``tools/gen_dynamics.py`` derives symbolically from the same model
+(:mod:`._generated`; docs/generated-dynamics.md): 6-8x faster.  The Kane kernels
+written out here are kept, as ``*_kane``, as the reference they are tested against.
 """
 
 from __future__ import annotations
