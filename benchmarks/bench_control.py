@@ -14,24 +14,27 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from numba import njit
+from numba import literally, njit
 
 from quadmanip.control import Measurement, Reference, make_controller
 from quadmanip.control.dispatch import controller_step
 from quadmanip.dynamics import forward_dynamics_kernel, rk4_step
 from quadmanip.params import thesis
 from quadmanip.params.layout import params_array
+from quadmanip.signals import C_SIZE
 from quadmanip.sim import default_scenario
 from quadmanip.trajectory import PoseTarget, mission_plan
 
 
 @njit(cache=True)
 def _ctrl_loop(kind, cp, cs, p, meas, refs, n, cmd):
+    literally(kind)
     acc = 0.0
     m = refs.shape[0]
+    bundle = (cp, cs, p)
     for i in range(n):
         meas[0] = 1e-6 * (i % 97)  # vary the input a little
-        controller_step(kind, cp, cs, p, i * 1.8e-3, meas, refs[i % m], cmd)
+        controller_step(kind, bundle, i * 1.8e-3, meas, refs[i % m], cmd)
         acc += cmd[0]
     return acc
 
@@ -75,7 +78,7 @@ def main() -> None:
     q0 = np.array(sc.initial.q)
     meas = Measurement(q0, np.zeros(8), np.full(4, 500.0)).as_array()
     n = 100_000
-    cmd = np.empty(8)
+    cmd = np.empty(C_SIZE)
     costs = {}
     for name in ("fbl", "dflc", "fmrlc"):
         ctrl = make_controller(name, params, 1.8e-3)

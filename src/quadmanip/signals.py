@@ -16,6 +16,8 @@ prefix     signal                           written by -> read by
 ``RV_``    reference variables (in blocks)  (offsets inside ``REF_POS/VEL/ACC``)
 ``RA_``    attitude axes (in ``REF_ATT*``)  (offsets inside the attitude blocks)
 ``C_``     command ``cmd``                  controller -> allocation, log
+``A_``     actuation ``act``                allocation -> dynamics, log
+``LM_``    loop memory ``mem``              carried between samples and chunks
 ``STATUS`` loop status codes + texts        guard -> driver
 ``G_``     guard limits ``guard``           driver -> guard
 =========  ===============================  ==========================================
@@ -33,8 +35,11 @@ from dataclasses import dataclass
 from .state import IPSI, ITH1, ITH2, IX, IY, IZ, NQ, NU, NV
 
 __all__ = [
+    "ACTUATION",
     "COMMAND",
     "GUARD",
+    "LAYOUTS",
+    "LOOP_MEMORY",
     "Layout",
     "MEASUREMENT",
     "REFERENCE",
@@ -164,6 +169,33 @@ C_SIZE = COMMAND.size
 #: Names of the command's entries (a diverged run's message names the bad one).
 C_NAMES: tuple[str, ...] = ("T", "tau1", "tau2", "tau3", "tau_j1", "tau_j2", "phi_d", "theta_d")
 
+# ---------------------------------------------------------------- actuation
+#: The allocation stage's output: PWM per rotor [us], the applied input ``u`` (layout
+#: ``quadmanip.state.U*``: the rotors' wrench, then the servo-limited joint torques;
+#: the dynamics integrate it held over the period) and the saturation flags.
+ACTUATION = chain("actuation", [("pwm", 4), ("u", NU), ("sat_rotor", 1), ("sat_servo", 1)])
+A_PWM = ACTUATION.offset("pwm")
+A_U = ACTUATION.offset("u")
+A_SAT_ROTOR = ACTUATION.offset("sat_rotor")
+A_SAT_SERVO = ACTUATION.offset("sat_servo")
+A_SIZE = ACTUATION.size
+
+# ---------------------------------------------------------------- loop memory
+#: What the loop carries from one sample (and one chunk) to the next besides the
+#: plant's state and the controller's memory: the payload mass [kg] and the index of
+#: the next payload event, the actuation held over the last period (the
+#: accelerometer's reading at ``t`` is under it), the rotor speeds [rad/s] and their
+#: ``Omega_bar``.
+LOOP_MEMORY = chain("loop memory", [("payload", 1), ("next_event", 1), ("act", A_SIZE),
+                                    ("omega", 4), ("omega_bar", 1)])
+LM_PAYLOAD = LOOP_MEMORY.offset("payload")
+LM_NEXT_EVENT = LOOP_MEMORY.offset("next_event")
+LM_ACT = LOOP_MEMORY.offset("act")
+LM_U = LM_ACT + A_U
+LM_OMEGA = LOOP_MEMORY.offset("omega")
+LM_OMEGA_BAR = LOOP_MEMORY.offset("omega_bar")
+LM_SIZE = LOOP_MEMORY.size
+
 # ---------------------------------------------------------------- status codes
 #: Status codes the loop returns, and the text a diverged run's message gives.
 STATUS = enum("status", ("ok", "nonfinite", "tilt", "position", "speed", "rate", "command"))
@@ -196,4 +228,4 @@ G_SIZE = GUARD.size
 
 #: Every layout declared here (the overlap test walks them).
 LAYOUTS: tuple[Layout, ...] = (MEASUREMENT, REF_VARIABLES, REF_AXES, REFERENCE, COMMAND,
-                               STATUS, GUARD)
+                               ACTUATION, LOOP_MEMORY, STATUS, GUARD)

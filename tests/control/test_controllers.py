@@ -7,6 +7,7 @@ import pytest
 
 import quadmanip.control as control
 from quadmanip.control import (
+    CONTROLLER_KINDS,
     CONTROLLERS,
     Command,
     CompiledController,
@@ -49,8 +50,13 @@ def hover():
 def test_all_implementations_registered():
     found = discovered()
     assert found, "no controller found"
-    assert {c.name for c in found} == set(CONTROLLERS)
-    assert len({c.kind for c in found}) == len(found)  # distinct dispatcher ids
+    # every implementation is in the one registry, once; the mission controllers are
+    # the registry's arm-plant kinds
+    assert set(found) == set(CONTROLLER_KINDS)
+    assert len(CONTROLLER_KINDS) == len(set(CONTROLLER_KINDS))
+    assert {c.name for c in found if c.plant == "arm"} == set(CONTROLLERS)
+    for c in found:
+        assert c.kernel is not None and c.name != "base"
 
 
 @pytest.mark.parametrize("name", sorted(CONTROLLERS))

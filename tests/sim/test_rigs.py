@@ -9,7 +9,6 @@ import pytest
 
 from quadmanip.cli import main
 from quadmanip.control.attitude import (
-    AR_SIZE,
     AT_NSTATE,
     THESIS_PIDPARQUAD,
     AttitudeGains,
@@ -18,8 +17,9 @@ from quadmanip.control.attitude import (
 from quadmanip.dynamics import forward_dynamics
 from quadmanip.params import thesis, with_overrides
 from quadmanip.params.layout import params_array
+from quadmanip.signals import C_SIZE, M_SIZE, REF_ATT, REF_ATT_ACC, REF_ATT_VEL, REF_SIZE
 from quadmanip.sim import ScenarioError, load_scenario, simulate
-from quadmanip.sim._rig import rig_advance
+from quadmanip.sim.plants import rig_advance
 from quadmanip.state import NX, Q_NAMES, V_NAMES, XV
 
 RIGS = {"rig_roll": ("roll", "phi"), "rig_pitch": ("pitch", "theta"), "rig_yaw": ("yaw", "psi")}
@@ -157,16 +157,18 @@ def test_attitude_fbl_law_matches_the_thesis_equations():
     cp = g.to_array(dt, 9.81)
     cs = np.zeros(AT_NSTATE)
     cs[:] = (0.01, -0.02, 0.03)  # integrals
-    meas = np.zeros(20)
+    meas = np.zeros(M_SIZE)
     meas[3:6] = (0.1, -0.05, 0.2)  # phi, theta, psi
     meas[8 + 3:8 + 6] = (0.3, -0.2, 0.1)  # p, q, r
     meas[16:20] = (400.0, 390.0, 410.0, 380.0)
-    ref = np.zeros(AR_SIZE)
-    ref[0:3] = (0.2, 0.0, 0.1)
-    ref[3:6] = (0.01, 0.02, 0.03)
-    ref[6:9] = (0.5, -0.5, 0.1)
-    cmd = np.empty(4)
+    ref = np.zeros(REF_SIZE)
+    ref[REF_ATT:REF_ATT + 3] = (0.2, 0.0, 0.1)
+    ref[REF_ATT_VEL:REF_ATT_VEL + 3] = (0.01, 0.02, 0.03)
+    ref[REF_ATT_ACC:REF_ATT_ACC + 3] = (0.5, -0.5, 0.1)
+    cmd = np.empty(C_SIZE)
     attitude_fbl_step(cp, cs, pa, 0.0, meas, ref, cmd)
+    ref = np.concatenate([ref[REF_ATT:REF_ATT + 3], ref[REF_ATT_VEL:REF_ATT_VEL + 3],
+                          ref[REF_ATT_ACC:REF_ATT_ACC + 3]])
     phi, th = 0.1, -0.05
     P, Q, R = 0.3, -0.2, 0.1
     # Euler rates from body rates (ZYX)

@@ -8,8 +8,10 @@
 All implement :class:`~quadmanip.control.base.Controller` (``reset()``,
 ``step(t, measurement, reference) -> Command``) over one compiled kernel each,
 which the simulator's compiled loop calls through
-:func:`~quadmanip.control.dispatch.controller_step`.  The fuzzy inference core is
-:mod:`quadmanip.control.fuzzy`.
+:func:`~quadmanip.control.dispatch.controller_step`.  The one list of kinds is
+:data:`~quadmanip.control.registry.CONTROLLER_KINDS` (also the rigs' ``"attitude"``
+PID and the ``"external"`` command of :class:`quadmanip.sim.engine.Engine`).
+The fuzzy inference core is :mod:`quadmanip.control.fuzzy`.
 """
 
 from __future__ import annotations
@@ -35,12 +37,14 @@ from .base import (
 from .dflc import DFLCController, DFLCGains
 from .fbl import FBLController, FBLGains
 from .fmrlc import FMRLCController, FMRLCGains
+from .registry import CONTROLLER_KINDS, MISSION_CONTROLLERS, by_name
 
 __all__ = [
     "C_PHI_D",
     "C_SIZE",
     "C_THETA_D",
     "CONTROLLERS",
+    "CONTROLLER_KINDS",
     "M_SIZE",
     "Command",
     "CompiledController",
@@ -56,11 +60,12 @@ __all__ = [
     "make_controller",
 ]
 
-#: Controller names (scenario ``controller = ...``) and their classes.
+#: Mission controller names (scenario ``controller = ...``) and their classes, read
+#: from :data:`~quadmanip.control.registry.CONTROLLER_KINDS` (the one list).
 CONTROLLERS: dict[str, type[CompiledController]] = {
-    "fbl": FBLController, "dflc": DFLCController, "fmrlc": FMRLCController}
-#: Each controller's gains record.
-GAINS: dict[str, type[Any]] = {"fbl": FBLGains, "dflc": DFLCGains, "fmrlc": FMRLCGains}
+    n: by_name(n) for n in MISSION_CONTROLLERS}
+#: Each mission controller's gains record.
+GAINS: dict[str, type[Any]] = {n: c.gains_type for n, c in CONTROLLERS.items()}
 
 
 def make_controller(name: str, params: SystemParams, dt: float,

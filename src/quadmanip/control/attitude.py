@@ -39,17 +39,30 @@ from numba import njit
 from pydantic import BaseModel, ConfigDict, Field
 
 from ..kinematics._kernels import euler_rates
-from ..params.layout import P_IR, P_IX, P_IY, P_IZ
-from .base import M_OMEGA, M_Q, M_V
+from ..params import SystemParams
+from ..signals import (
+    C_PHI_D,
+    C_SIZE,
+    C_THETA_D,
+    M_OMEGA,
+    M_Q,
+    M_V,
+    NRA,
+    RA_PHI,
+    RA_THETA,
+    REF_ATT,
+    REF_ATT_ACC,
+    REF_ATT_VEL,
+)
+from ..state import IPHI, UJ1, UJ2, UT, UTAU1
+from .base import CompiledController
+from .fbl_law import euler_torques
 
 __all__ = [
-    "AR_ACC",
-    "AR_POS",
-    "AR_SIZE",
-    "AR_VEL",
     "AT_NPARAM",
     "AT_NSTATE",
     "THESIS_PIDPARQUAD",
+    "AttitudeController",
     "AttitudeGains",
     "attitude_fbl_step",
 ]
@@ -61,22 +74,18 @@ THESIS_PIDPARQUAD: dict[str, tuple[float, float, float]] = {
     "psi": (0.01, 260.0, 250.0),
 }
 
-# reference layout: desired phi, theta, psi; their rates; their accelerations
-AR_POS = 0
-AR_VEL = 3
-AR_ACC = 6
-AR_SIZE = 9
-# cparams layout
-AT_KP = 0  # + axis (phi, theta, psi)
-AT_KD = 3
-AT_KI = 6
-AT_I_MAX = 9
-AT_THRUST = 10
-AT_DT = 11
-AT_NPARAM = 12
+# cparams layout (+ axis: phi, theta, psi)
+AT_KP = 0
+AT_KD = AT_KP + NRA
+AT_KI = AT_KD + NRA
+AT_ACTIVE = AT_KI + NRA  #: + axis: 1.0 if that loop acts (a rig frees one axis), else 0.0
+AT_I_MAX = AT_ACTIVE + NRA
+AT_THRUST = AT_I_MAX + 1
+AT_DT = AT_THRUST + 1
+AT_NPARAM = AT_DT + 1
 # cstate layout
 AS_INT = 0  # + axis: integral of the error [rad s]
-AT_NSTATE = 3
+AT_NSTATE = NRA
 
 
 class AttitudeGains(BaseModel):
@@ -97,13 +106,15 @@ class AttitudeGains(BaseModel):
         description="(Kp, Kd, Ki): Table PIDparquad's yaw with Kp and Ki swapped")
     integral_limit: float = Field(1.0, gt=0, description="clamp of each integral [rad s]")
 
-    def to_array(self, dt: float, thrust: float) -> np.ndarray:
-        """The kernel's ``cparams`` (AT_NPARAM,) for sample time ``dt`` [s] and the held
-        collective ``thrust`` [N]."""
+    def to_array(self, dt: float, thrust: float,
+                 active: tuple[bool, bool, bool] = (True, True, True)) -> np.ndarray:
+        """The kernel's ``cparams`` (AT_NPARAM,) for sample time ``dt`` [s], the held
+        collective ``thrust`` [N] and the loops that act (``active``, per axis)."""
         c = np.zeros(AT_NPARAM)
         for i, name in enumerate(("phi", "theta", "psi")):
             kp, kd, ki = getattr(self, name)
             c[AT_KP + i], c[AT_KD + i], c[AT_KI + i] = kp, kd, ki
+            c[AT_ACTIVE + i] = 1.0 if active[i] else 0.0
         c[AT_I_MAX] = self.integral_limit
         c[AT_THRUST] = thrust
         c[AT_DT] = dt
@@ -112,10 +123,13 @@ class AttitudeGains(BaseModel):
 
 @njit(cache=True)
 def attitude_fbl_step(cp, cs, p, t, meas, ref, cmd):
-    """One sample of Eqs. FBL_Ta1-FBL_uep: writes ``cmd`` (4,) = ``[T, tau1, tau2, tau3]``.
+    """One sample of Eqs. FBL_Ta1-FBL_uep: writes ``cmd`` (C_SIZE,).
 
-    ``meas`` has the layout of :mod:`quadmanip.control.base` (``q``, ``v``, rotor
-    speeds); ``ref`` (AR_SIZE,) the desired angles, rates and accelerations.
+    ``meas``, ``ref``, ``cmd`` in the layouts of :mod:`quadmanip.signals`; the desired
+    angles, rates and accelerations are the reference's attitude blocks
+    (``REF_ATT*``).  The thrust is the held ``AT_THRUST``, the joint torques zero, the
+    torque of a loop that does not act (``AT_ACTIVE``) zero; ``phi_d``, ``theta_d``
+    echo the reference.
     """
     dt = cp[AT_DT]
     q = meas[M_Q:M_Q + 8]
@@ -127,18 +141,56 @@ def attitude_fbl_step(cp, cs, p, t, meas, ref, cmd):
     u = np.empty(3)
     lim = cp[AT_I_MAX]
     for i in range(3):
-        e = ref[AR_POS + i] - q[3 + i]
-        ed = ref[AR_VEL + i] - eta_dot[i]
-        u[i] = (ref[AR_ACC + i] + cp[AT_KP + i] * e + cp[AT_KD + i] * ed
+        e = ref[REF_ATT + i] - q[IPHI + i]
+        ed = ref[REF_ATT_VEL + i] - eta_dot[i]
+        u[i] = (ref[REF_ATT_ACC + i] + cp[AT_KP + i] * e + cp[AT_KD + i] * ed
                 + cp[AT_KI + i] * cs[AS_INT + i])
         ii = cs[AS_INT + i] + e * dt
         cs[AS_INT + i] = -lim if ii < -lim else (lim if ii > lim else ii)
-    ix, iy, iz, ir = p[P_IX], p[P_IY], p[P_IZ], p[P_IR]
-    pd, td, sd = eta_dot[0], eta_dot[1], eta_dot[2]
-    cmd[0] = cp[AT_THRUST]
-    cmd[1] = ix * u[0] - td * sd * (iy - iz) + ir * td * obar
-    cmd[2] = iy * u[1] - pd * sd * (iz - ix) - ir * pd * obar
-    cmd[3] = iz * u[2] - pd * td * (ix - iy)
-    if not math.isfinite(cmd[1] + cmd[2] + cmd[3]):
-        for i in range(4):
+    tau = euler_torques(p, eta_dot, obar, u[0], u[1], u[2])
+    cmd[UT] = cp[AT_THRUST]
+    finite = math.isfinite(tau[0] + tau[1] + tau[2])
+    for i in range(3):
+        cmd[UTAU1 + i] = tau[i] if cp[AT_ACTIVE + i] != 0.0 else 0.0
+    cmd[UJ1] = 0.0
+    cmd[UJ2] = 0.0
+    cmd[C_PHI_D] = ref[REF_ATT + RA_PHI]
+    cmd[C_THETA_D] = ref[REF_ATT + RA_THETA]
+    if not finite:
+        for i in range(C_SIZE):
             cmd[i] = math.nan
+
+
+class AttitudeController(CompiledController):
+    """The rigs' attitude FBL PID (module docstring) as a controller kind.
+
+    Parameters
+    ----------
+    params : SystemParams
+        Nominal model (its inertias).
+    dt : float
+        Sample period [s].
+    gains : AttitudeGains, optional
+    thrust : float, optional
+        Held collective thrust [N] (default: the body's weight).
+    active : (bool, bool, bool)
+        Which loops act (a rig frees one axis; the thesis tests one loop per rig).
+    """
+
+    name = "attitude"
+    kernel = staticmethod(attitude_fbl_step)
+    gains_type = AttitudeGains
+    plant = "pivot"
+
+    def __init__(self, params: SystemParams, dt: float = 1.8e-3,
+                 gains: AttitudeGains | None = None, thrust: float | None = None,
+                 active: tuple[bool, bool, bool] = (True, True, True)) -> None:
+        super().__init__(params, dt)
+        self.gains = gains if gains is not None else AttitudeGains()
+        th = thrust if thrust is not None else params.body.m * params.environment.g
+        self.cparams = self.gains.to_array(self.dt, th, active)
+        self.cstate = np.zeros(AT_NSTATE)
+
+    def reset(self) -> None:
+        """Zero the integrals."""
+        self.cstate[:] = 0.0

@@ -8,8 +8,9 @@ and the servo torque limits.
 For speed the simulator runs controllers inside its compiled loop: every
 controller is a numba kernel ``step(cparams, cstate, p_nom, t, meas, ref, cmd)`` on
 flat arrays, reached through :func:`quadmanip.control.dispatch.controller_step` by
-its integer ``kind``.  The Python ``step`` calls the same kernel (one
-implementation).
+its ``kind`` (its position in :data:`quadmanip.control.registry.CONTROLLER_KINDS`,
+a compile-time constant of the loop, so a run compiles only its own controller).
+The Python ``step`` calls the same kernel (one implementation).
 
 Flat layouts
 ------------
@@ -190,9 +191,13 @@ class Controller(Protocol):
 class CompiledController(ABC):
     """Base of the built-in controllers: Python API over one compiled kernel.
 
-    Subclasses set ``name``, ``kind`` (the dispatcher's id) and fill ``cparams``
-    (gains, fixed) and ``cstate`` (memory, changed by every step) in ``__init__``,
-    and implement :meth:`reset` to re-initialise ``cstate``.
+    A controller kind is one module with a subclass that sets ``name`` (the scenario's
+    ``controller = ...``), ``kernel`` (its numba step, ``staticmethod``-wrapped),
+    ``gains_type`` (its pydantic gains record) and ``plant`` (the plant kind it
+    flies), fills ``cparams`` (gains, fixed) and ``cstate`` (memory) in ``__init__``
+    and implements :meth:`reset`; plus one entry in
+    :data:`quadmanip.control.registry.CONTROLLER_KINDS` (its position there is
+    its ``kind``, the loop's compile-time id).  ``CONTRIBUTING.md`` shows one.
 
     Attributes
     ----------
@@ -201,7 +206,12 @@ class CompiledController(ABC):
     """
 
     name: ClassVar[str] = "base"
-    kind: ClassVar[int] = 0
+    #: The numba kernel ``step(cparams, cstate, p_nom, t, meas, ref, cmd)``.
+    kernel: ClassVar[Any] = None
+    #: The gains record (pydantic model) the constructor accepts.
+    gains_type: ClassVar[Any] = None
+    #: The plant kind it flies (:data:`quadmanip.sim.plants.PLANT_KINDS`).
+    plant: ClassVar[str] = "arm"
 
     def __init__(self, params: SystemParams, dt: float) -> None:
         self.params = params
@@ -210,15 +220,20 @@ class CompiledController(ABC):
         self.cparams = np.zeros(0)
         self.cstate = np.zeros(0)
 
+    @property
+    def kind(self) -> int:
+        """The loop's compile-time id: the position in the registry."""
+        from .registry import kind_of
+
+        return kind_of(type(self))
+
     @abstractmethod
     def reset(self) -> None:
         """Re-initialise the controller memory."""
 
     def step(self, t: float, measurement: Measurement, reference: Reference) -> Command:
         """One control sample: the same compiled kernel the simulator calls."""
-        from .dispatch import controller_step
-
         cmd = np.empty(C_SIZE)
-        controller_step(self.kind, self.cparams, self.cstate, self.p_nom, float(t),
-                        measurement.as_array(), reference.as_array(), cmd)
+        type(self).kernel(self.cparams, self.cstate, self.p_nom, float(t),
+                          measurement.as_array(), reference.as_array(), cmd)
         return Command.from_array(cmd)

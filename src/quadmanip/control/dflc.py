@@ -29,15 +29,25 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from ..kinematics._kernels import euler_rates
 from ..params import SystemParams
+from ..signals import (
+    C_PHI_D,
+    C_THETA_D,
+    M_Q,
+    M_V,
+    REF_POS,
+    REF_VEL,
+    RV_PSI,
+    RV_TH1,
+    RV_TH2,
+    RV_X,
+    RV_Y,
+    RV_Z,
+)
 from ..state import IPHI, IPSI, ITH1, ITH2, ITHETA, IX, IY, IZ, UJ1, UJ2, UT, UTAU1, UTAU2, UTAU3
-from ..trajectory import REF_POS, REF_VEL, RV_PSI, RV_TH1, RV_TH2, RV_X, RV_Y, RV_Z
-from .base import C_PHI_D, C_THETA_D, M_Q, M_V, CompiledController
+from .base import CompiledController
 from .fuzzy import COA, COG, MAX_ACTIVE, WORK_SIZE, dflc_kernel
 
-__all__ = ["KIND_DFLC", "DFLCController", "DFLCGains", "dflc_step", "xy_attitude_targets"]
-
-#: Dispatcher id of the direct fuzzy controller.
-KIND_DFLC = 2
+__all__ = ["DFLCController", "DFLCGains", "dflc_step", "xy_attitude_targets"]
 
 _LOOPS = ("x", "y", "z", "phi", "theta", "psi", "theta1", "theta2")
 L_X, L_Y, L_Z, L_PHI, L_THETA, L_PSI, L_TH1, L_TH2 = range(8)
@@ -220,7 +230,8 @@ class DFLCController(CompiledController):
     """
 
     name = "dflc"
-    kind = KIND_DFLC
+    kernel = staticmethod(dflc_step)
+    gains_type = DFLCGains
 
     def __init__(self, params: SystemParams, dt: float = 1.8e-3,
                  gains: DFLCGains | None = None) -> None:

@@ -1,38 +1,40 @@
-"""Compiled dispatch from a controller ``kind`` to its step kernel.
+"""Compiled dispatch from a controller ``kind`` to its kernel, at compile time.
 
-The simulator's compiled loop calls :func:`controller_step`; numba specialises the
-branches, so the dispatch costs nothing measurable.  Adding a controller: give it a
-new ``KIND_*``, a kernel with the signature below, and a branch here.
+The simulator's loop calls :func:`controller_step` with ``kind`` a compile-time
+literal (``numba.literally``), so the loop's specialisation for a scenario holds
+that one controller's kernel and compiles nothing else (issue 9, cold start: a
+loop that branched over every kind compiled all of them).  The kernels are read
+from :data:`quadmanip.control.registry.CONTROLLER_KINDS`; nothing here names a
+controller.
 """
 
 from __future__ import annotations
 
-import math
+from numba import literally, types
+from numba.extending import overload
 
-from numba import njit
-
-from .dflc import KIND_DFLC, dflc_step
-from .fbl import KIND_FBL, fbl_step
-from .fmrlc import KIND_FMRLC, fmrlc_step
-
-__all__ = ["KINDS", "controller_step"]
-
-#: Controller kinds known to the dispatcher.
-KINDS: dict[str, int] = {"fbl": KIND_FBL, "dflc": KIND_DFLC, "fmrlc": KIND_FMRLC}
+__all__ = ["controller_step"]
 
 
-@njit(cache=True)
-def controller_step(kind, cparams, cstate, p_nom, t, meas, ref, cmd):
-    """One sample of controller ``kind``: writes ``cmd`` (C_SIZE,), updates ``cstate``.
+def controller_step(kind, controller, t, meas, ref, cmd):  # pragma: no cover - compiled only
+    """One sample of controller ``kind`` (a literal int), ``controller`` the bundle
+    ``(cparams, cstate, p_nom)``: writes ``cmd`` (C_SIZE,), updates ``cstate``.
+    Callable only from compiled code; from Python use the controller's ``step``."""
+    raise NotImplementedError("controller_step is compiled-only; use Controller.step")
 
-    An unknown kind writes NaN, which the simulator's guard reports.
-    """
-    if kind == KIND_FBL:
-        fbl_step(cparams, cstate, p_nom, t, meas, ref, cmd)
-    elif kind == KIND_DFLC:
-        dflc_step(cparams, cstate, p_nom, t, meas, ref, cmd)
-    elif kind == KIND_FMRLC:
-        fmrlc_step(cparams, cstate, p_nom, t, meas, ref, cmd)
-    else:
-        for i in range(cmd.shape[0]):
-            cmd[i] = math.nan
+
+@overload(controller_step, prefer_literal=True)
+def _controller_step(kind, controller, t, meas, ref, cmd):
+    if not isinstance(kind, types.IntegerLiteral):
+        # first typing pass of a caller that asked for literally(kind): compile nothing
+        def force(kind, controller, t, meas, ref, cmd):
+            literally(kind)
+        return force
+    from .registry import CONTROLLER_KINDS
+
+    kernel = CONTROLLER_KINDS[kind.literal_value].kernel
+
+    def impl(kind, controller, t, meas, ref, cmd):
+        cparams, cstate, p_nom = controller
+        kernel(cparams, cstate, p_nom, t, meas, ref, cmd)
+    return impl

@@ -37,15 +37,28 @@ from pydantic import BaseModel, ConfigDict, Field
 from ..dynamics._kernels import arm_joint_terms_kernel, interaction_wrench_kernel
 from ..kinematics._kernels import euler_rates, rot_zyx
 from ..params import SystemParams
-from ..params.layout import P_G, P_IR, P_IX, P_IY, P_IZ, P_M
+from ..params.layout import P_G, P_M
+from ..signals import (
+    C_PHI_D,
+    C_THETA_D,
+    M_OMEGA,
+    M_Q,
+    M_V,
+    REF_ACC,
+    REF_POS,
+    REF_VEL,
+    RV_PSI,
+    RV_TH1,
+    RV_TH2,
+    RV_X,
+    RV_Y,
+    RV_Z,
+)
 from ..state import IPHI, IPSI, ITH1, ITH2, ITHETA, IX, IY, IZ, UJ1, UJ2, UT, UTAU1, UTAU2, UTAU3
-from ..trajectory import REF_ACC, REF_POS, REF_VEL, RV_PSI, RV_TH1, RV_TH2, RV_X, RV_Y, RV_Z
-from .base import C_PHI_D, C_THETA_D, M_OMEGA, M_Q, M_V, CompiledController
+from .base import CompiledController
+from .fbl_law import euler_torques
 
-__all__ = ["KIND_FBL", "FBLController", "FBLGains", "fbl_step"]
-
-#: Dispatcher id of the feedback-linearization controller.
-KIND_FBL = 1
+__all__ = ["FBLController", "FBLGains", "fbl_step"]
 
 # loops with PID gains, in cparams order
 _LOOPS = ("z", "phi", "theta", "psi", "theta1", "theta2")
@@ -132,7 +145,6 @@ def fbl_step(cp, cs, p, t, meas, ref, cmd):
     phi, theta, psi = q[IPHI], q[ITHETA], q[IPSI]
     m = p[P_M]
     g = p[P_G]
-    ix, iy, iz, ir = p[P_IX], p[P_IY], p[P_IZ], p[P_IR]
     # errors of the reference variables
     ex = ref[REF_POS + RV_X] - q[IX]
     ey = ref[REF_POS + RV_Y] - q[IY]
@@ -212,10 +224,10 @@ def fbl_step(cp, cs, p, t, meas, ref, cmd):
     vd[4] = u_th
     vd[5] = u_psi
     interaction_wrench_kernel(p, q, v, vd, 0.0, w)
-    pd, td, sd = eta_dot[0], eta_dot[1], eta_dot[2]
-    tau1 = ix * u_phi - td * sd * (iy - iz) + ir * td * obar - w[3]
-    tau2 = iy * u_th - pd * sd * (iz - ix) - ir * pd * obar - w[4]
-    tau3 = iz * u_psi - pd * td * (ix - iy) - w[5]
+    t1, t2, t3 = euler_torques(p, eta_dot, obar, u_phi, u_th, u_psi)
+    tau1 = t1 - w[3]
+    tau2 = t2 - w[4]
+    tau3 = t3 - w[5]
     # joints (Eqs. FBLquadmanp_Tm1-Tm2) with the 2x2 coupling
     M_arm = np.empty((2, 2))
     N_arm = np.empty(2)
@@ -251,7 +263,8 @@ class FBLController(CompiledController):
     """
 
     name = "fbl"
-    kind = KIND_FBL
+    kernel = staticmethod(fbl_step)
+    gains_type = FBLGains
 
     def __init__(self, params: SystemParams, dt: float = 1.8e-3,
                  gains: FBLGains | None = None) -> None:

@@ -52,9 +52,9 @@ from pydantic import BaseModel, ConfigDict, Field
 from ..allocation._kernels import ROTOR_OMEGA, allocate
 from ..params import SystemParams
 from ..params.layout import P_TAU1_MAX, P_TAU2_MAX
+from ..signals import C_PHI_D, C_THETA_D, REF_POS, REF_VEL, RV_PSI, RV_TH1, RV_TH2, RV_Z
 from ..state import IPHI, IPSI, ITH1, ITH2, ITHETA, IZ, UJ1, UJ2, UT, UTAU1, UTAU2, UTAU3
-from ..trajectory import REF_POS, REF_VEL, RV_PSI, RV_TH1, RV_TH2, RV_Z
-from .base import C_PHI_D, C_THETA_D, CompiledController
+from .base import CompiledController
 from .dflc import (
     DF_NPARAM,
     DFLCGains,
@@ -72,10 +72,7 @@ from .fuzzy import (
     infer2_centres_kernel,
 )
 
-__all__ = ["KIND_FMRLC", "FMRLCController", "FMRLCGains", "FMRLCLoop", "fmrlc_step"]
-
-#: Dispatcher id of the FMRLC.
-KIND_FMRLC = 3
+__all__ = ["FMRLCController", "FMRLCGains", "FMRLCLoop", "fmrlc_step"]
 
 _LOOPS = ("z", "phi", "theta", "psi", "theta1", "theta2")
 A_Z, A_PHI, A_THETA, A_PSI, A_TH1, A_TH2 = range(6)
@@ -346,7 +343,8 @@ class FMRLCController(CompiledController):
     """
 
     name = "fmrlc"
-    kind = KIND_FMRLC
+    kernel = staticmethod(fmrlc_step)
+    gains_type = FMRLCGains
 
     def __init__(self, params: SystemParams, dt: float = 1.8e-3,
                  gains: FMRLCGains | None = None) -> None:

@@ -34,16 +34,22 @@ class SimResult:
     message : str
         Empty when completed; otherwise the time and the variable that stopped it.
     log : numpy.ndarray (n, N_LOG)
-        One row per control sample, columns :data:`LOG_COLUMNS`.
+        One row per stored control sample (every ``[sim] log_every``-th; default
+        every sample), columns :data:`LOG_COLUMNS`.
     scenario : Scenario
     params : SystemParams
     plan : PiecewiseQuintic or None
         The mission's reference (None for a rig).
     wall_time : float
-        Seconds spent in the compiled loop.
+        Seconds of the whole :func:`~quadmanip.sim.simulate` call (set-up, loop and
+        post-processing).
     sensing : Sensing or None
         The sensors and estimator of an ``estimator = "dcm"`` run (readings
         recorded: :meth:`sensor_streams`), else None.
+    full_log : numpy.ndarray or None
+        With ``log_every > 1``: the full-rate table the summary reads (columns of
+        :data:`LOG_COLUMNS`; those stored only every ``log_every``-th sample NaN);
+        None when ``log`` is already full-rate.
     """
 
     status: Literal["completed", "diverged"]
@@ -56,6 +62,7 @@ class SimResult:
     events: list[EventWindow] = field(default_factory=list)
     holds: list[HoldWindow] = field(default_factory=list)
     sensing: Sensing | None = None
+    full_log: np.ndarray | None = None
 
     def sensor_streams(self) -> Any:
         """The sensor readings of the run (:class:`~quadmanip.sensors.SensorStreams`);
@@ -90,9 +97,11 @@ class SimResult:
         """Figures of merit (:func:`quadmanip.sim.summary.summarize`, or
         :func:`~quadmanip.sim.summary.summarize_rig` for a rig)."""
         sc = self.scenario
+        tab = self.log if self.full_log is None else self.full_log
+        cols = {n: tab[:, i] for i, n in enumerate(LOG_COLUMNS)}
         if sc.is_rig:
             out = summarize_rig(
-                self.columns, rig=sc.rig, setpoints=[(p.t, p.angle) for p in sc.setpoint],
+                cols, rig=sc.rig, setpoints=[(p.t, p.angle) for p in sc.setpoint],
                 band_settle=sc.rig_setup.band_settle, control_period=sc.sim.control_period,
                 status=self.status, message=self.message, wall_time=self.wall_time,
                 duration=sc.duration)
@@ -100,7 +109,7 @@ class SimResult:
             return out
         arm = self.params.arm
         out = summarize(
-            self.columns, control_period=self.scenario.sim.control_period, events=self.events,
+            cols, control_period=self.scenario.sim.control_period, events=self.events,
             holds=self.holds, joint_limits=((arm.theta1_min, arm.theta1_max),
                                             (arm.theta2_min, arm.theta2_max)),
             status=self.status, message=self.message, wall_time=self.wall_time,
@@ -139,10 +148,9 @@ class SimResult:
         return written
 
 
-def _diverged(status: int, k_end: int, var: int, x: np.ndarray, Tc: float, log: np.ndarray,
-              sc: Scenario, params: SystemParams, plan: PiecewiseQuintic | None, wall: float,
-              events: list[EventWindow], holds: list[HoldWindow],
-              sensing: Sensing | None) -> SimResult:
+def divergence(status: int, k_end: int, var: int, x: np.ndarray, Tc: float) -> tuple[str, int]:
+    """The message of a run the loop stopped at sample ``k_end`` with ``status`` on
+    variable ``var``, and the number of samples to keep."""
     t_fail = (k_end + 1) * Tc
     if status == STATUS_COMMAND:
         what = f"{STATUS_TEXT[status]} ({C_NAMES[var]})"
@@ -151,6 +159,4 @@ def _diverged(status: int, k_end: int, var: int, x: np.ndarray, Tc: float, log: 
     else:
         what = f"{STATUS_TEXT[status]}: {_X_NAMES[var]} = {x[var]:.6g}"
         n_keep = k_end + 1
-    msg = f"diverged at t = {t_fail:.4f} s: {what}"
-    return SimResult("diverged", msg, log[:n_keep].copy(), sc, params, plan, wall, events,
-                     holds, sensing)
+    return f"diverged at t = {t_fail:.4f} s: {what}", n_keep

@@ -49,6 +49,8 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from ..allocation import ROTOR_MODELS
+from ..control.registry import MISSION_CONTROLLERS as _CONTROLLER_NAMES
 from ..errors import InputError
 from ..params import NAMED_SETS, SystemParams, load_params, with_overrides
 from ..sensors import (
@@ -85,7 +87,6 @@ BUILTIN_SCENARIOS: tuple[str, ...] = ("thesis", "thesis_dcm", "rig_roll", "rig_p
                                       "rig_yaw")
 
 
-_CONTROLLER_NAMES = ("fbl", "dflc", "fmrlc")
 
 
 class ScenarioError(InputError):
@@ -156,7 +157,9 @@ class SimSpec(BaseModel):
     step: float = Field(1.8e-3, gt=0, le=0.1, description="RK4 step, s")
     control_period: float = Field(1.8e-3, gt=0, le=1.0,
                                   description="s (the thesis's on-board loop: 1.8 ms)")
-    rotor_model: Literal["omega", "pwm"] = "omega"
+    rotor_model: Literal[tuple(ROTOR_MODELS)] = "omega"  # type: ignore[valid-type]
+    log_every: int = Field(1, ge=1, description="store every n-th control sample in the "
+                           "log and timeseries.csv (summary figures use every sample)")
     max_tilt: float = Field(1.5, gt=0, le=1.57, description="guard on |phi|, |theta|, rad")
     max_position: float = Field(1e4, gt=0, description="guard on |X|, |Y|, |Z|, m")
     max_speed: float = Field(1e3, gt=0, description="guard on |velocity|, m/s")
@@ -247,7 +250,7 @@ class Scenario(BaseModel):
     model_config = _CFG
     name: str = Field(min_length=1)
     duration: float = Field(gt=0, le=1e5, description="s")
-    controller: Literal["fbl", "dflc", "fmrlc"] = "fbl"
+    controller: Literal[_CONTROLLER_NAMES] = "fbl"  # type: ignore[valid-type]
     target: tuple[TargetSpec, ...] = ()
     payload: tuple[PayloadSpec, ...] = ()
     initial: InitialSpec = Field(default_factory=InitialSpec)

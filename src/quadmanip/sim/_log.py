@@ -1,0 +1,216 @@
+"""The log stage: what the loop writes per sample, and the columns made after the run.
+
+Inside the loop (:func:`log_sample`) only raw signals are copied -- no kinematics:
+
+``full`` (n, F_SIZE), every control sample
+    the state, the reference and command entries that define the desired
+    configuration, what the controller was given and the saturation flags: what the
+    summary needs at the full rate, whatever is stored (issue 9: summary figures are
+    always computed at the full rate);
+``stored`` (ceil(n / every), S_SIZE), every ``every``-th sample (``[sim] log_every``)
+    the rest of :data:`~quadmanip.sim.columns.LOG_COLUMNS`: PWM, applied and
+    commanded inputs, rotor speeds, payload, sensor counts.
+
+After the run :func:`assemble` builds the :data:`LOG_COLUMNS` table at the stored
+samples and the summary's full-rate columns, computing the end-effector pose, its
+desired pose and the two errors in one compiled pass over the logged states
+(:func:`ee_columns`).  Moving that out of the loop saved ~1.1 us per sample (two
+forward kinematics and an error angle, issue 9); the pass costs ~0.3 us per sample
+once (``benchmarks/bench_mission.py``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ..kinematics._kernels import ee_pose_kernel, forward_kinematics_kernel, rotation_angle
+from ..signals import (
+    A_PWM,
+    A_SAT_ROTOR,
+    A_SAT_SERVO,
+    A_U,
+    C_PHI_D,
+    C_THETA_D,
+    C_U,
+    LM_ACT,
+    LM_OMEGA,
+    LM_PAYLOAD,
+    M_Q,
+    M_V,
+    NRA,
+    NRV,
+    REF_ATT,
+    REF_POS,
+    RV_PSI,
+    RV_TH1,
+    RV_TH2,
+    RV_X,
+    RV_Y,
+    RV_Z,
+    chain,
+)
+from ..state import IPHI, IPSI, ITH1, ITH2, ITHETA, IX, IY, IZ, NQ, NU, NV, NX
+from ._sensing import N_SENSORS, S_ACCEL, ST_COUNT
+from .columns import COL, EST_NAMES, N_LOG, SENSOR_COUNT_NAMES
+
+__all__ = ["FULL", "STORED", "assemble", "ee_columns", "log_sample"]
+
+#: Number of vehicle entries of ``q`` (and of ``v``) the controller's view logs.
+N_EST = len(EST_NAMES) // 2
+#: Sensors counted in the log: all but the accelerometer (read with the gyro).
+N_COUNTED = len(SENSOR_COUNT_NAMES)
+assert N_COUNTED == N_SENSORS - 1
+
+#: Columns written every sample.
+FULL = chain("full-rate log", [("x", NX), ("ref_pos", NRV), ("phi_d", 1), ("theta_d", 1),
+                               ("ref_att", NRA), ("est_q", N_EST), ("est_v", N_EST),
+                               ("sat_rotor", 1), ("sat_servo", 1)])
+F_X = FULL.offset("x")
+F_REF_POS = FULL.offset("ref_pos")
+F_PHI_D = FULL.offset("phi_d")
+F_THETA_D = FULL.offset("theta_d")
+F_REF_ATT = FULL.offset("ref_att")
+F_EST_Q = FULL.offset("est_q")
+F_EST_V = FULL.offset("est_v")
+F_SAT_ROTOR = FULL.offset("sat_rotor")
+F_SAT_SERVO = FULL.offset("sat_servo")
+F_SIZE = FULL.size
+
+#: Columns written every ``log_every``-th sample.
+STORED = chain("stored log", [("pwm", 4), ("u", NU), ("cmd", NU), ("omega", 4),
+                              ("payload", 1), ("counts", N_COUNTED)])
+S_PWM = STORED.offset("pwm")
+S_U = STORED.offset("u")
+S_CMD = STORED.offset("cmd")
+S_OMEGA = STORED.offset("omega")
+S_PAYLOAD = STORED.offset("payload")
+S_COUNTS = STORED.offset("counts")
+S_SIZE = STORED.size
+
+
+@njit(cache=True)
+def log_sample(log, k, x, ref, cmd, meas, mem, sensing):
+    """Copy sample ``k``'s signals into ``log = (full, stored, every)``."""
+    full, stored, every = log
+    row = full[k]
+    for i in range(NX):
+        row[F_X + i] = x[i]
+    for i in range(NRV):
+        row[F_REF_POS + i] = ref[REF_POS + i]
+    row[F_PHI_D] = cmd[C_PHI_D]
+    row[F_THETA_D] = cmd[C_THETA_D]
+    for i in range(NRA):
+        row[F_REF_ATT + i] = ref[REF_ATT + i]
+    for i in range(N_EST):
+        row[F_EST_Q + i] = meas[M_Q + i]
+        row[F_EST_V + i] = meas[M_V + i]
+    row[F_SAT_ROTOR] = mem[LM_ACT + A_SAT_ROTOR]
+    row[F_SAT_SERVO] = mem[LM_ACT + A_SAT_SERVO]
+    if k % every != 0:
+        return
+    srow = stored[k // every]
+    for i in range(4):
+        srow[S_PWM + i] = mem[LM_ACT + A_PWM + i]
+        srow[S_OMEGA + i] = mem[LM_OMEGA + i]
+    for i in range(NU):
+        srow[S_U + i] = mem[LM_ACT + A_U + i]
+        srow[S_CMD + i] = cmd[C_U + i]
+    srow[S_PAYLOAD] = mem[LM_PAYLOAD]
+    if sensing is not None:
+        sst = sensing[1]
+        j = 0
+        for s in range(N_SENSORS):
+            if s != S_ACCEL:
+                srow[S_COUNTS + j] = sst[ST_COUNT + s]
+                j += 1
+    else:
+        for i in range(N_COUNTED):
+            srow[S_COUNTS + i] = 0.0
+
+
+@njit(cache=True)
+def ee_columns(p, q, q_level, ee, ee_d, pos_err, rot_err):
+    """End-effector pose of each row of ``q`` (n, 8) and of ``q_level`` (the planned,
+    level configuration), the position error [m] and the rotation angle between the
+    two frames [rad] (thesis-notes: not Euler differences)."""
+    T = np.empty((4, 4))
+    Td = np.empty((4, 4))
+    for k in range(q.shape[0]):
+        ee_pose_kernel(p, q[k], ee[k])
+        ee_pose_kernel(p, q_level[k], ee_d[k])
+        forward_kinematics_kernel(p, q[k], T)
+        forward_kinematics_kernel(p, q_level[k], Td)
+        pos_err[k] = math.sqrt((T[0, 3] - Td[0, 3]) ** 2 + (T[1, 3] - Td[1, 3]) ** 2
+                               + (T[2, 3] - Td[2, 3]) ** 2)
+        rot_err[k] = rotation_angle(T[:3, :3], Td[:3, :3])
+
+
+def _full_table(full: np.ndarray, Tc: float, p: np.ndarray, has_arm: bool) -> np.ndarray:
+    """The full-rate columns of LOG_COLUMNS that derive from ``full`` (others NaN)."""
+    n = full.shape[0]
+    out = np.full((n, N_LOG), np.nan)
+    out[:, COL["t"]] = np.arange(n) * Tc
+    x = full[:, F_X:F_X + NX]
+    qcol, vcol, qd = COL["X"], COL["Xd"], COL["X_d"]
+    out[:, qcol:qcol + NQ] = x[:, :NQ]
+    out[:, vcol:vcol + NV] = x[:, NQ:]
+    ref = full[:, F_REF_POS:F_REF_POS + NRV]
+    est = COL[EST_NAMES[0]]
+    out[:, est:est + N_EST] = full[:, F_EST_Q:F_EST_Q + N_EST]
+    out[:, est + N_EST:est + 2 * N_EST] = full[:, F_EST_V:F_EST_V + N_EST]
+    out[:, COL["sat_rotor"]] = full[:, F_SAT_ROTOR]
+    out[:, COL["sat_servo"]] = full[:, F_SAT_SERVO]
+    if has_arm:
+        # desired configuration: the plan with the controller's phi_d, theta_d
+        for i, j in ((IX, RV_X), (IY, RV_Y), (IZ, RV_Z), (IPSI, RV_PSI), (ITH1, RV_TH1),
+                     (ITH2, RV_TH2)):
+            out[:, qd + i] = ref[:, j]
+        out[:, qd + IPHI] = full[:, F_PHI_D]
+        out[:, qd + ITHETA] = full[:, F_THETA_D]
+        # desired end effector: the planned (level) configuration, as inverse kinematics
+        q_level = np.zeros((n, NQ))
+        for i, j in ((IX, RV_X), (IY, RV_Y), (IZ, RV_Z), (IPSI, RV_PSI), (ITH1, RV_TH1),
+                     (ITH2, RV_TH2)):
+            q_level[:, i] = ref[:, j]
+        ee = np.empty((n, 6))
+        ee_d = np.empty((n, 6))
+        pe = np.empty(n)
+        re = np.empty(n)
+        ee_columns(p, np.ascontiguousarray(x[:, :NQ]), q_level, ee, ee_d, pe, re)
+        e0, e1 = COL["x_ee"], COL["x_ee_d"]
+        out[:, e0:e0 + 6] = ee
+        out[:, e1:e1 + 6] = ee_d
+        out[:, COL["ee_pos_err"]] = pe
+        out[:, COL["ee_rot_err"]] = re
+    else:
+        # the rig: the arm is absent (joints NaN), the pivot holds X, Y, Z where they are
+        for i in (ITH1, ITH2):
+            out[:, qcol + i] = np.nan
+            out[:, vcol + i] = np.nan
+        for i in (IX, IY, IZ):
+            out[:, qd + i] = x[:, i]
+        for i in range(NRA):
+            out[:, qd + IPHI + i] = full[:, F_REF_ATT + i]
+    return out
+
+
+def assemble(full: np.ndarray, stored: np.ndarray, every: int, Tc: float, p: np.ndarray,
+             has_arm: bool) -> tuple[np.ndarray, np.ndarray]:
+    """``(log, full_table)``: the LOG_COLUMNS table at the stored samples (every
+    ``every``-th of the ``len(full)`` samples) and the full-rate table (the stored
+    columns NaN between stored samples) the summary reads."""
+    tab = _full_table(full, Tc, p, has_arm)
+    log = tab[::every].copy()
+    m = log.shape[0]
+    s = stored[:m]
+    for name, off, width in (("u1", S_PWM, 4), ("T", S_U, NU), ("T_cmd", S_CMD, NU),
+                             ("omega1", S_OMEGA, 4), ("payload_mass", S_PAYLOAD, 1),
+                             (SENSOR_COUNT_NAMES[0], S_COUNTS, N_COUNTED)):
+        c = COL[name]
+        log[:, c:c + width] = s[:, off:off + width]
+    if every == 1:
+        return log, log
+    return log, tab

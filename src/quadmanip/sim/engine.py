@@ -1,0 +1,281 @@
+"""The one Python driver of the compiled loop (:mod:`quadmanip.sim._loop`).
+
+:class:`Engine` builds one vehicle's bundles from a scenario -- a mission (plant
+``"arm"``, reference ``"plan"``, the scenario's controller) or a test rig (plant
+``"pivot"``, reference ``"steps"``, controller ``"attitude"``) -- and advances the
+loop in chunks (:meth:`Engine.advance`, ~1 simulated second each so a progress
+callback can report), or one control sample at a time with a command from outside
+(:meth:`Engine.step` with ``external=True``: the ``"external"`` controller kind).
+Chunks continue exactly where the last stopped (the loop's memory lives in the
+bundles).  :func:`quadmanip.sim.simulate` is ``Engine(scenario).run()``.
+``docs/engine.md`` describes the loop, the bundles and the kinds.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..allocation import ROTOR_MODELS, OmegaMixer
+from ..control import CompiledController, make_controller
+from ..control.attitude import AttitudeController
+from ..control.external import ExternalController
+from ..params import SystemParams
+from ..params.layout import params_array
+from ..signals import (
+    C_SIZE,
+    G_POS,
+    G_RATE,
+    G_SIZE,
+    G_SPEED,
+    G_TILT,
+    LM_SIZE,
+    LM_U,
+    NRA,
+    STATUS_OK,
+)
+from ..state import IPHI, ITHETA, IZ, NX, UT
+from ..trajectory import PiecewiseQuintic, PoseTarget, mission_plan
+from . import _loop
+from ._log import F_SIZE, S_SIZE, assemble
+from .plants import PLANT_KINDS, plant_constants, plant_id
+from .references import reference_id
+from .result import SimResult, divergence
+from .rig import RIG_AXES, rig_gains
+from .scenario import Scenario, ScenarioError, default_scenario
+from .sensing import build_sensing
+from .summary import EventWindow, HoldWindow
+
+__all__ = ["Engine", "prepare"]
+
+
+@dataclass
+class _Prepared:
+    scenario: Scenario
+    params: SystemParams
+    plan: PiecewiseQuintic
+    controller: CompiledController
+    events: list[EventWindow]
+    holds: list[HoldWindow]
+    ev_t: np.ndarray
+    ev_m: np.ndarray
+    x0: np.ndarray
+
+
+def prepare(scenario: Scenario, controller: CompiledController | None = None) -> _Prepared:
+    """Validate everything a run needs (parameters, IK of every target, gains) before it
+    starts; raises :class:`~quadmanip.errors.InputError` naming what is wrong."""
+    params = scenario.system_params()
+    targets = [PoseTarget(t_arrive=tg.t_arrive, position=tg.position,
+                          orientation=tg.orientation, t_start=tg.t_start)
+               for tg in scenario.target]
+    x0 = np.concatenate([np.asarray(scenario.initial.q, float),
+                         np.asarray(scenario.initial.v, float)])
+    plan, _ = mission_plan(params, x0[:8], targets)
+    ctrl = controller if controller is not None else make_controller(
+        scenario.controller, params, scenario.sim.control_period, scenario.controller_gains())
+    if abs(ctrl.dt - scenario.sim.control_period) > 1e-12:
+        raise ScenarioError(f"controller dt = {ctrl.dt} s differs from sim.control_period = "
+                            f"{scenario.sim.control_period} s")
+    events: list[EventWindow] = []
+    for pl in scenario.payload:
+        events.append(EventWindow("pick", pl.pick, pl.mass))
+        if pl.place is not None:
+            events.append(EventWindow("place", pl.place, pl.mass))
+    ev_t = np.array([e.t for e in events], dtype=float)
+    ev_m = np.array([e.mass if e.kind == "pick" else 0.0 for e in events], dtype=float)
+    holds: list[HoldWindow] = []
+    starts = [tg.t_start for tg in scenario.target[1:]] + [None]
+    for i, tg in enumerate(scenario.target):
+        nxt = starts[i]
+        t1 = scenario.duration if (i == len(scenario.target) - 1) else (
+            nxt if nxt is not None else tg.t_arrive)
+        if t1 > tg.t_arrive:
+            holds.append(HoldWindow(i, tg.t_arrive, t1))
+    return _Prepared(scenario, params, plan, ctrl, events, holds, ev_t, ev_m, x0)
+
+
+def _guard_limits(sc: Scenario) -> np.ndarray:
+    g = np.empty(G_SIZE)
+    g[G_TILT], g[G_POS], g[G_SPEED], g[G_RATE] = (sc.sim.max_tilt, sc.sim.max_position,
+                                                  sc.sim.max_speed, sc.sim.max_rate)
+    return g
+
+
+class Engine:
+    """One vehicle's simulation: its bundles, the loop's position, and the driver.
+
+    Parameters
+    ----------
+    scenario : Scenario, optional
+        Default :func:`~quadmanip.sim.default_scenario`.
+    controller : CompiledController, optional
+        A ready controller for a mission (its ``dt`` must equal the control period);
+        default: the scenario's ``controller`` with its ``gains``.
+    external : bool
+        Fly the ``"external"`` controller kind: :meth:`step` takes the command.
+
+    Attributes
+    ----------
+    k : int
+        The next control sample to run (``t = k Tc``).
+    n_samples : int
+        Samples of the scenario (``k Tc <= duration``).
+    status : int
+        :data:`quadmanip.signals.STATUS_OK` while running.
+    """
+
+    def __init__(self, scenario: Scenario | None = None, *,
+                 controller: CompiledController | None = None, external: bool = False) -> None:
+        self._t_start = time.perf_counter()
+        sc = scenario if scenario is not None else default_scenario()
+        self.scenario = sc
+        sim = sc.sim
+        Tc = sim.control_period
+        self.Tc = Tc
+        self.n_samples = int(np.floor(sc.duration / Tc + 1e-9)) + 1  # k Tc <= duration
+        self.plan: PiecewiseQuintic | None = None
+        self.events: list[EventWindow] = []
+        self.holds: list[HoldWindow] = []
+        if sc.is_rig:
+            if controller is not None:
+                raise ScenarioError("a rig scenario flies the attitude FBL PID: no controller "
+                                    "argument")
+            params = sc.system_params()
+            axis = RIG_AXES[sc.rig]
+            body = params.body
+            setup = sc.rig_setup
+            thrust = setup.thrust if setup.thrust is not None else body.m * params.environment.g
+            # only the free axis's loop acts (the thesis tests one controller per rig)
+            ctrl: CompiledController = AttitudeController(
+                params, Tc, rig_gains(sc), thrust, tuple(i == axis for i in range(NRA)))
+            x0 = np.zeros(NX)
+            x0[IZ] = setup.height
+            x0[IPHI + axis] = setup.initial_angle
+            pk = plant_id("pivot")
+            pc = plant_constants(axis, (body.Ix, body.Iy, body.Iz)[axis], setup.damping)
+            rk = reference_id("steps")
+            sp_t = np.array([s.t for s in sc.setpoint], dtype=float)
+            sp_att = np.zeros((len(sc.setpoint), NRA))
+            sp_att[:, axis] = [s.angle for s in sc.setpoint]
+            self._reference: tuple[Any, ...] = (sp_t, sp_att)
+            ev = (np.zeros(0), np.zeros(0))
+        else:
+            prep = prepare(sc, controller)
+            params, ctrl, x0 = prep.params, prep.controller, prep.x0.copy()
+            self.plan, self.events, self.holds = prep.plan, prep.events, prep.holds
+            pk = plant_id("arm")
+            pc = plant_constants()
+            rk = reference_id("plan")
+            self._reference = (prep.plan.breaks, prep.plan.coeffs)
+            ev = (prep.ev_t, prep.ev_m)
+        if external:
+            ctrl = ExternalController(params, Tc)
+        ctrl.reset()
+        self.params = params
+        self.controller = ctrl
+        self._kinds = (pk, rk, ctrl.kind)
+        self._has_arm = PLANT_KINDS[pk].has_arm
+        x = x0
+        assert x.shape == (NX,)
+        self.x = x
+        p_true = params_array(params)
+        self._p_true = p_true
+        self._plant = (p_true, pc, x)
+        self._events = ev
+        mem = np.zeros(LM_SIZE)
+        # the inputs "held before t = 0" (the accelerometer's first reading): the thrust
+        # that carries the initial weight, as in the hover the thesis mission starts from
+        if self._has_arm:
+            mem[LM_U + UT] = (params.total_mass * params.environment.g
+                              / max(0.1, np.cos(x[IPHI]) * np.cos(x[ITHETA])))
+        self.mem = mem
+        est_on = sc.estimator == "dcm"
+        sensing = build_sensing(sc.sensors.suite(), sc.sensors.seed, sc.duration, sim.step,
+                                sc.nav_gains(), enabled=est_on, disabled=sc.sensors.disabled,
+                                preflight=sc.sensors.preflight, x0=x)
+        self.sensing = sensing if est_on else None
+        # a true-state run passes None: the loop's sensing branches are pruned at compile
+        self._sense = ((sensing.spec, sensing.state, sensing.noise, sensing.rec,
+                        sensing.nav_gains) if est_on else None)
+        mixer = OmegaMixer(params)
+        self._alloc = (ROTOR_MODELS[sim.rotor_model], mixer._Einv, mixer._G_pwm_inv,
+                       mixer._A_pwm)
+        self._ctrl = (ctrl.cparams, ctrl.cstate, ctrl.p_nom)
+        self._guard = _guard_limits(sc)
+        self._clock = (Tc, sim.substeps)
+        self.every = int(getattr(sim, "log_every", 1))
+        self._full = np.full((self.n_samples, F_SIZE), np.nan)
+        self._stored = np.full((-(-self.n_samples // self.every), S_SIZE), np.nan)
+        self._log = (self._full, self._stored, self.every)
+        self.k = 0
+        self.status = STATUS_OK
+        self._k_end = -1
+        self._var = -1
+
+    @property
+    def t(self) -> float:
+        """Time of the next sample [s]."""
+        return self.k * self.Tc
+
+    @property
+    def done(self) -> bool:
+        """True when the scenario's end is reached or the loop stopped."""
+        return self.k >= self.n_samples or self.status != STATUS_OK
+
+    def advance(self, n: int | None = None, *, chunk: int | None = None,
+                progress: Callable[[float], None] | None = None) -> int:
+        """Run ``n`` control samples (default: to the end) in chunks of ``chunk``
+        samples (default ~1 simulated second); returns the status."""
+        stop = self.n_samples if n is None else min(self.n_samples, self.k + int(n))
+        chunk = chunk if chunk is not None else max(1, int(round(1.0 / self.Tc)))
+        pk, rk, ck = self._kinds
+        while self.k < stop and self.status == STATUS_OK:
+            k1 = min(stop, self.k + chunk)
+            status, k_end, var = _loop.run_chunk(
+                pk, rk, ck, self.k, k1, self._clock, self._plant, self._events, self._sense,
+                self._reference, self._ctrl, self._alloc, self._guard, self.mem, self._log)
+            self.status, self._k_end, self._var = status, k_end, var
+            if progress is not None:
+                progress(min(1.0, k1 / self.n_samples))
+            if status != STATUS_OK:
+                break
+            self.k = k1
+        return self.status
+
+    def step(self, command: np.ndarray | None = None) -> int:
+        """One control sample; with ``external=True`` under ``command`` (C_SIZE,: the
+        :data:`~quadmanip.signals.COMMAND` layout, or its first ``NU`` entries)."""
+        if command is not None:
+            if not isinstance(self.controller, ExternalController):
+                raise ValueError("step(command): this engine was built without external=True")
+            c = np.zeros(C_SIZE)
+            cmd = np.asarray(command, dtype=float).ravel()
+            c[:cmd.size] = cmd
+            self.controller.set_command(c)
+        return self.advance(1)
+
+    def run(self, progress: Callable[[float], None] | None = None) -> SimResult:
+        """Run to the end and return the result."""
+        self.advance(progress=progress)
+        return self.result()
+
+    def result(self) -> SimResult:
+        """The :class:`SimResult` of the samples run so far (wall time: since the
+        engine was built)."""
+        sc = self.scenario
+        if self.status == STATUS_OK:
+            status, msg, n_keep = "completed", "", self.k
+        else:
+            msg, n_keep = divergence(self.status, self._k_end, self._var, self.x, self.Tc)
+            status = "diverged"
+        log, full = assemble(self._full[:n_keep], self._stored, self.every, self.Tc,
+                             self._p_true, self._has_arm)
+        wall = time.perf_counter() - self._t_start
+        return SimResult(status, msg, log, sc, self.params, self.plan, wall,  # type: ignore[arg-type]
+                         self.events, self.holds, self.sensing,
+                         None if full is log else full)
