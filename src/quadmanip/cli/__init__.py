@@ -4,18 +4,29 @@ Every subcommand is a thin layer over a library function.  Errors a user can
 cause (:class:`quadmanip.errors.QuadmanipError`, bad files, bad options) end the
 command with a one-line reason and a non-zero exit code, never a traceback; set
 ``QUADMANIP_DEBUG=1`` to see the traceback of an internal error.
+
+Exit codes (``docs/faults.md``): 0 ok, 2 bad input (or a full disk), 3 diverged /
+lost, 4 failsafe in flight, 130 interrupted by SIGINT (Ctrl-C), 143 by SIGTERM.
+An interrupted command exits without the interpreter's teardown (``os._exit``):
+a Ctrl-C that lands inside numba's first compilation otherwise could crash
+there (about 8 in 30 tries before issue 16).  Warnings
+(:class:`~quadmanip.errors.QuadmanipWarning`) are printed as one ``warning:`` line.
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
+import signal
 import sys
+import warnings
 
 import typer
 from rich.console import Console
 from rich.markup import escape
 
-from ..errors import QuadmanipError
+from ..atomic import install_signal_handlers
+from ..errors import Interrupted, QuadmanipError
 from .params import app as params_app
 from .simulate import compare_cmd, simulate_cmd
 
@@ -45,16 +56,33 @@ app.add_typer(size_app, name="size")
 err_console = Console(stderr=True, soft_wrap=True)  # one-line errors stay one line
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Entry point of the ``quadmanip`` script; returns the exit code."""
+def _show_warning(message: Warning | str, category: type[Warning], filename: str,
+                  lineno: int, file: object = None, line: str | None = None) -> None:
+    err_console.print(f"[yellow]warning:[/] {escape(str(message))}", highlight=False)
+
+
+def _interrupt_code(exc: BaseException) -> int | None:
+    """128 + signal number if ``exc`` (or what it wraps) is an interruption."""
+    seen = 0
+    while exc is not None and seen < 20:
+        if isinstance(exc, Interrupted):
+            return exc.exit_code
+        if isinstance(exc, KeyboardInterrupt):
+            return 128 + signal.SIGINT
+        exc = exc.__cause__ or exc.__context__  # type: ignore[assignment]
+        seen += 1
+    return None
+
+
+def _run(argv: list[str] | None) -> int:
     try:
         rc = app(args=argv, standalone_mode=False)
     except SystemExit as exc:  # typer/click exit paths
         code = exc.code if isinstance(exc.code, int) else 0
         return code
-    except typer.Abort:
-        err_console.print("aborted")
-        return 1
+    except typer.Abort:  # click turns a Ctrl-C at a prompt into Abort
+        err_console.print("interrupted")
+        return 130
     except typer.TyperException as exc:  # usage errors: the parser's own short message
         show = getattr(exc, "show", None)
         if callable(show):
@@ -62,18 +90,33 @@ def main(argv: list[str] | None = None) -> int:
         else:
             err_console.print(f"[bold red]error:[/] {escape(str(exc))}", highlight=False)
         return int(getattr(exc, "exit_code", 2))
+    except (KeyboardInterrupt, Interrupted) as exc:
+        code = _interrupt_code(exc) or 130
+        err_console.print(f"interrupted ({signal.Signals(code - 128).name}, exit {code})")
+        return code
     except QuadmanipError as exc:
         err_console.print(f"[bold red]error:[/] {escape(str(exc))}", highlight=False)
         return 2
-    except (OSError, ValueError) as exc:
+    except (OSError, ValueError, RecursionError, MemoryError) as exc:
+        code = _interrupt_code(exc)
+        if code is not None:  # an interruption wrapped by a library (numba, h5py)
+            err_console.print(f"interrupted ({signal.Signals(code - 128).name}, exit {code})")
+            return code
         if os.environ.get("QUADMANIP_DEBUG"):
             raise
-        err_console.print(f"[bold red]error:[/] {escape(str(exc))}", highlight=False)
+        if isinstance(exc, MemoryError):
+            err_console.print("[bold red]error:[/] out of memory (shorten the run or raise "
+                              "[sim] log decimation)", highlight=False)
+        elif isinstance(exc, RecursionError):
+            err_console.print("[bold red]error:[/] input nested too deeply", highlight=False)
+        else:
+            err_console.print(f"[bold red]error:[/] {escape(str(exc))}", highlight=False)
         return 2
-    except KeyboardInterrupt:
-        err_console.print("interrupted")
-        return 130
     except Exception as exc:  # noqa: BLE001 - the CLI never shows a bare traceback
+        code = _interrupt_code(exc)
+        if code is not None:
+            err_console.print(f"interrupted ({signal.Signals(code - 128).name}, exit {code})")
+            return code
         if os.environ.get("QUADMANIP_DEBUG"):
             raise
         err_console.print(
@@ -85,5 +128,24 @@ def main(argv: list[str] | None = None) -> int:
     return rc if isinstance(rc, int) else 0
 
 
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``quadmanip`` script; returns the exit code."""
+    old_show = warnings.showwarning
+    warnings.showwarning = _show_warning
+    try:
+        return _run(argv)
+    finally:
+        warnings.showwarning = old_show
+
+
 def _script() -> None:
-    sys.exit(main())
+    install_signal_handlers()
+    code = main()
+    if code in (130, 143):
+        # skip the interpreter's teardown: a compilation cut short by the signal may have
+        # left numba/LLVM state that crashes at exit; the outputs are already settled
+        with contextlib.suppress(Exception):
+            sys.stdout.flush()
+            sys.stderr.flush()
+        os._exit(code)
+    sys.exit(code)

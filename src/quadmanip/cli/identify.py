@@ -11,6 +11,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
+from ..atomic import atomic_path, check_output, write_text
 from ..errors import InputError
 from ..identification import (
     FIT_NAMES,
@@ -148,6 +149,12 @@ def rotor(
 ) -> None:
     """Fit Omega^2 = a u + b, F = c u + d, M = e u + h, K_F, K_M; write a parameter TOML."""
     rotors = _parse_rotors(rotor_sel)
+    # before any work: -o (or the plot) must not be an input, and must be writable
+    inputs = [rig] + ([] if base in NAMED_SETS else [Path(base)])
+    check_output(output, inputs=inputs, what="-o")
+    if not no_plot:
+        check_output(plot if plot is not None else output.with_name(output.stem + "_fits.png"),
+                     inputs=inputs + [output], what="--plot")
     base_params = load_params(base if base in NAMED_SETS else Path(base))
     data = read_rig(rig, fmt, blades=blades)
     pwm_range = None
@@ -160,7 +167,8 @@ def rotor(
     plot_path = None
     if not no_plot and res.fits:
         plot_path = plot if plot is not None else output.with_name(output.stem + "_fits.png")
-        plot_identification(res, plot_path)
+        with atomic_path(plot_path, inputs=inputs, what="--plot") as tmp:
+            plot_identification(res, tmp)
     if as_json:
         typer.echo(json.dumps(res.to_dict(), indent=2))
     else:
@@ -190,6 +198,6 @@ def rotor(
         _err.print(f"plot: {plot_path}", highlight=False, markup=False)
     params = identified_params(res, base_params, rotors, pwm_min=pwm_min, pwm_max=pwm_max,
                                fill_from_base=fill_from_base)
-    output.write_text(identified_toml(res, params, rotors), encoding="utf-8")
+    write_text(output, identified_toml(res, params, rotors), inputs=inputs, what="-o")
     _err.print(f"wrote {output} (base {base_params.name!r}, rotor(s) "
                f"{', '.join(str(r) for r in rotors)} identified)", highlight=False, markup=False)

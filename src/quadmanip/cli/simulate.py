@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import re
 import time
 from pathlib import Path
 from typing import Annotated, Any
@@ -13,15 +12,16 @@ from rich.markup import escape
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
+from ..atomic import atomic_folder, check_output, provenance, short_name
 from ..control import CONTROLLERS
-from ..errors import QuadmanipError
-from ..sim import BUILTIN_SCENARIOS, SimResult, load_scenario, simulate
+from ..errors import EXIT_DIVERGED, QuadmanipError
+from ..params import NAMED_SETS
+from ..sim import BUILTIN_SCENARIOS, Scenario, SimResult, load_scenario, simulate
 from ..sim.compare import comparison_markdown
 
 console = Console(soft_wrap=True)
 
-#: Exit code of a run that diverged (its data are still written).
-EXIT_DIVERGED = 3
+__all__ = ["EXIT_DIVERGED", "compare_cmd", "simulate_cmd"]
 
 
 class _LazyProgress:
@@ -49,14 +49,39 @@ class _LazyProgress:
             self.bar.stop()
 
 
-def _slug(text: str) -> str:
-    return re.sub(r"[^A-Za-z0-9]+", "-", text).strip("-").lower() or "run"
-
-
 _ESTIMATORS = ("none", "dcm")
 
 
-def _run(scenario_src: str, controller: str | None, estimator: str | None = None) -> SimResult:
+def _inputs(scenario_src: str, sc: Scenario) -> list[Path]:
+    """The files a run reads (an output must not be, or contain, one of them)."""
+    out = []
+    if scenario_src not in BUILTIN_SCENARIOS:
+        out.append(Path(scenario_src))
+    if sc.params.file not in NAMED_SETS:
+        out.append(Path(sc.params.file))
+    return out
+
+
+def _out_folder(out: Path | None, default: str, inputs: list[Path]) -> Path:
+    """The output folder, checked before the run (a read-only current folder, a file,
+    an input inside it: refused now, not after the run was computed)."""
+    if out is not None:
+        return check_output(out, inputs=inputs, kind="folder", what="--out")
+    target = Path("runs") / default
+    try:
+        return check_output(target, inputs=inputs, kind="folder", what="default output")
+    except QuadmanipError as err:
+        raise QuadmanipError(f"{err} (nothing written; give --out)") from None
+
+
+def _record(res: SimResult, **extra: object) -> dict[str, object]:
+    sc = res.scenario
+    seeds = {"sensors": sc.sensors.seed} if sc.estimator == "dcm" else {}
+    return provenance(scenario=sc, params=res.params, seeds=seeds, **extra)
+
+
+def _scenario(scenario_src: str, controller: str | None,
+              estimator: str | None = None) -> Scenario:
     sc = load_scenario(scenario_src)
     if estimator is not None:
         if estimator not in _ESTIMATORS:
@@ -68,6 +93,10 @@ def _run(scenario_src: str, controller: str | None, estimator: str | None = None
             raise QuadmanipError(f"--controller {controller!r}: allowed values are "
                                  f"{', '.join(CONTROLLERS)}")
         sc = sc.with_controller(controller)
+    return sc
+
+
+def _run(sc: Scenario) -> SimResult:
     bar = _LazyProgress(f"{sc.name} [{sc.controller}]")
     try:
         return simulate(sc, progress=bar)
@@ -173,13 +202,23 @@ def simulate_cmd(
              "sensors)")] = None,
 ) -> None:
     """Fly a scenario (default: the thesis mission; rig_roll, rig_pitch, rig_yaw: the
-    thesis's test rigs) and write timeseries.csv, summary.json and figures."""
-    res = _run(scenario, controller, estimator)
-    suffix = "-dcm" if res.scenario.estimator == "dcm" and estimator is not None else ""
-    out_dir = out if out is not None else Path("runs") / (
-        _slug(res.scenario.name) + suffix if res.scenario.is_rig
-        else f"{_slug(res.scenario.name)}-{res.scenario.controller}{suffix}")
-    files = res.write(out_dir, plots=not no_plots)
+    thesis's test rigs) and write timeseries.csv, summary.json and figures.
+
+    The folder is written atomically (``docs/faults.md``): built beside the target
+    and swapped in when complete (``COMPLETE`` marker, ``provenance.json``); Ctrl-C
+    or SIGTERM leave the previous results intact (exit 130 / 143).
+    """
+    sc = _scenario(scenario, controller, estimator)
+    suffix = "-dcm" if sc.estimator == "dcm" and estimator is not None else ""
+    default = (short_name(sc.name) + suffix if sc.is_rig
+               else f"{short_name(sc.name)}-{sc.controller}{suffix}")
+    inputs = _inputs(scenario, sc)
+    out_dir = _out_folder(out, default, inputs)
+    res = _run(sc)
+    with atomic_folder(out_dir, inputs=inputs, what="--out",
+                       record=_record(res, command="simulate")) as staging:
+        written = res.write(staging, plots=not no_plots)
+    files = [out_dir / f.relative_to(staging) for f in written]
     _print_summary(res, files)
     if not res.stable:
         console.print(f"[bold red]{escape(res.message)}[/] (data up to then written)")
@@ -200,20 +239,28 @@ def compare_cmd(
     if base.is_rig:
         raise QuadmanipError(f"compare: {scenario!r} is a rig scenario (rig = {base.rig!r}); "
                              "compare flies the controllers on a mission")
-    out_dir = out if out is not None else Path("runs") / f"{_slug(base.name)}-compare"
+    scenarios = [_scenario(scenario, name, estimator) for name in CONTROLLERS]
+    inputs = _inputs(scenario, base)
+    out_dir = _out_folder(out, f"{short_name(base.name)}-compare", inputs)
     results = []
-    for name in CONTROLLERS:
-        res = _run(scenario, name, estimator)
-        res.write(out_dir / name, plots=not no_plots)
+    for sc in scenarios:
+        res = _run(sc)
         results.append(res)
-        console.print(f"{name}: {res.status} {res.message}")
+        console.print(f"{sc.controller}: {res.status} {res.message}")
     md = comparison_markdown(results)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    (out_dir / "comparison.md").write_text(md)
-    if not no_plots:
-        from ..sim.plots import plot_overlay
+    with atomic_folder(out_dir, inputs=inputs, what="--out",
+                       record=provenance(scenario=base, params=results[0].params,
+                                         command="compare",
+                                         controllers=list(CONTROLLERS))) as staging:
+        for res in results:
+            res.write(staging / res.scenario.controller, plots=not no_plots)
+        (staging / "comparison.md").write_text(md)
+        overlays = []
+        if not no_plots:
+            from ..sim.plots import plot_overlay
 
-        for f in plot_overlay(results, out_dir):
-            console.print(f"  wrote {f}")
+            overlays = plot_overlay(results, staging)
+    for f in overlays:
+        console.print(f"  wrote {out_dir / f.relative_to(staging)}")
     console.print(md, markup=False)
     console.print(f"  wrote {out_dir / 'comparison.md'}")

@@ -57,6 +57,9 @@ __all__ = [
 ]
 
 RPM_TO_RAD_S = 2.0 * math.pi / 60.0
+#: Fastest rotor speed accepted [rad/s] (47,700 rpm: above the small-propeller range; a
+#: speed column in rpm read as rad/s exceeds it for any rotor of a 1 kg vehicle).
+OMEGA_MAX_RAD_S = 5000.0
 
 #: Columns of the project's rig CSV and their meaning (name -> unit/meaning).
 PROJECT_COLUMNS: Mapping[str, str] = {
@@ -139,10 +142,17 @@ class RigData:
             raise InputError(f"{self.source}: pwm_us row {bad + 1} = {u[bad]!r}; must be finite")
         if (u < 0).any() or (u > 5000).any():
             bad = int(np.argmax((u < 0) | (u > 5000)))
+            hint = ""
+            if (u >= 0).all() and 500 <= u.max() / 1000 <= 5000:
+                hint = (": the values look like ns (servo pulses are 1000-2000 us = 1e6-2e6 "
+                        "ns); divide pwm_us by 1000")
             raise InputError(
                 f"{self.source}: pwm_us = {u[bad]!r} (row {bad + 1}); allowed 0-5000 us "
-                "(0 = motor stopped)"
+                f"(0 = motor stopped){hint}"
             )
+        if u.max() > 0 and u.max() <= 5.0:
+            raise InputError(f"{self.source}: pwm_us at most {u.max():g}: the values look like "
+                             "ms (servo pulses are 1000-2000 us); multiply pwm_us by 1000")
         object.__setattr__(self, "pwm_us", u)
         for name in ("omega_rad_s", "thrust_N", "torque_Nm", "voltage_V", "current_A"):
             object.__setattr__(self, name, _opt_array(getattr(self, name), u.size, name))
@@ -150,6 +160,13 @@ class RigData:
             a = getattr(self, name)
             if a is not None and (a[np.isfinite(a)] < 0).any():
                 raise InputError(f"{self.source}: {name} has negative values; must be >= 0")
+        om = self.omega_rad_s
+        if om is not None and np.isfinite(om).any() and np.nanmax(om) > OMEGA_MAX_RAD_S:
+            raise InputError(
+                f"{self.source}: omega_rad_s up to {np.nanmax(om):.6g} rad/s, beyond any "
+                f"propeller's speed ({OMEGA_MAX_RAD_S:g} rad/s = "
+                f"{OMEGA_MAX_RAD_S / RPM_TO_RAD_S:.0f} rpm): the values look like rpm; name "
+                "the column rpm (converted to rad/s when read)")
         if self.motor_efficiency is not None and not 0 < self.motor_efficiency <= 1:
             raise InputError(f"motor_efficiency = {self.motor_efficiency!r}: allowed 0 < eta <= 1")
         object.__setattr__(self, "absent", dict(self.absent))

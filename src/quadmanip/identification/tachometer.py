@@ -104,12 +104,15 @@ class Recording:
         clipping and silence; None when unknown.
     source : str
         File name or ``"<array>"``, used in messages.
+    notes : tuple of str
+        How the channels were mixed (an inverted channel), carried into the result.
     """
 
     samples: NDArray[np.float64]
     fs: float
     full_scale: float | None = None
     source: str = "<array>"
+    notes: tuple[str, ...] = ()
 
     @property
     def duration_s(self) -> float:
@@ -193,6 +196,32 @@ class RotorSpeed:
 # --------------------------------------------------------------------------- input
 
 
+def mix_channels(x: NDArray[np.float64]) -> tuple[NDArray[np.float64], tuple[str, ...]]:
+    """Mono from ``(n, channels)`` samples: the mean after aligning every channel's
+    polarity with the strongest one.
+
+    A stereo recording whose channels have opposite polarity (a microphone wired
+    inverted, a differential pair) averages to near silence and was reported as
+    silent (issue 16); a channel correlated at < -0.3 with the strongest is inverted
+    first, with a note.
+    """
+    if x.ndim != 2 or x.shape[1] == 1:
+        return x.reshape(-1), ()
+    energy = np.einsum("ij,ij->j", x, x)
+    ref = int(np.argmax(energy))
+    notes = []
+    y = x.copy()
+    for j in range(x.shape[1]):
+        if j == ref or energy[j] == 0 or energy[ref] == 0:
+            continue
+        corr = float(x[:, j] @ x[:, ref] / math.sqrt(energy[j] * energy[ref]))
+        if corr < -0.3:
+            y[:, j] = -y[:, j]
+            notes.append(f"channel {j + 1} has the opposite polarity of channel {ref + 1} "
+                         f"(correlation {corr:.2f}): inverted before averaging")
+    return y.mean(axis=1), tuple(notes)
+
+
 def read_wav(path: str | Path) -> Recording:
     """Read a WAV file as a mono :class:`Recording` scaled to full scale 1.0.
 
@@ -223,11 +252,10 @@ def read_wav(path: str | Path) -> Recording:
         x = arr.astype(np.float64) / 2.0 ** (8 * arr.dtype.itemsize - 1)
     else:
         x = arr.astype(np.float64)
-    if x.ndim == 2:
-        x = x.mean(axis=1)
     if x.size == 0:
         raise InputError(f"recording {str(path)!r}: the file holds no samples")
-    return Recording(samples=x, fs=float(fs), full_scale=1.0, source=str(path))
+    x, notes = mix_channels(x)
+    return Recording(samples=x, fs=float(fs), full_scale=1.0, source=str(path), notes=notes)
 
 
 def _as_recording(samples: ArrayLike | Recording, fs: float | None,
@@ -239,12 +267,13 @@ def _as_recording(samples: ArrayLike | Recording, fs: float | None,
     if fs is None:
         raise InputError("fs: the sampling rate [Hz] is required with an array of samples")
     x = np.asarray(samples, dtype=np.float64)
+    notes: tuple[str, ...] = ()
     if x.ndim == 2:
         # (n, channels) as WAV files store them; a single row/column is mono.
-        x = x.mean(axis=1) if x.shape[0] >= x.shape[1] else x.mean(axis=0)
+        x, notes = mix_channels(x if x.shape[0] >= x.shape[1] else x.T)
     if x.ndim != 1:
         raise InputError(f"samples: shape {x.shape} not allowed (1-D, or 2-D samples x channels)")
-    return Recording(samples=x, fs=float(fs), full_scale=full_scale)
+    return Recording(samples=x, fs=float(fs), full_scale=full_scale, notes=notes)
 
 
 def _check_recording(rec: Recording) -> list[str]:
@@ -648,7 +677,7 @@ def estimate_rotor_speed(
                 f"{rec.source}: {avail_s:.3g} s after skipping {skip_s:g} s; {windows} windows of "
                 f"{window_s:g} s need {windows * window_s:g} s"
             )
-    notes: list[str] = []
+    notes: list[str] = list(rec.notes)
     if n_fit == 0:
         win = avail
         notes.append(
