@@ -21,14 +21,27 @@ import signal
 import sys
 import warnings
 
-import typer
-from rich.console import Console
-from rich.markup import escape
 
-from ..atomic import install_signal_handlers
-from ..errors import Interrupted, QuadmanipError
-from .params import app as params_app
-from .simulate import compare_cmd, simulate_cmd
+def _quiet_interrupt_hook(kind: type[BaseException], value: BaseException, tb: object) -> None:
+    """A Ctrl-C while the command is still importing: one line, no traceback (Python then
+    ends the process by SIGINT, which the shell reports as 130)."""
+    if issubclass(kind, KeyboardInterrupt):
+        sys.stderr.write("interrupted (SIGINT)\n")
+        return
+    sys.__excepthook__(kind, value, tb)  # type: ignore[arg-type]
+
+
+if os.path.basename(sys.argv[0]) in ("quadmanip", "quadmanip.exe"):  # the console script only
+    sys.excepthook = _quiet_interrupt_hook
+
+import typer  # noqa: E402 - after the interrupt hook
+from rich.console import Console  # noqa: E402 - after the interrupt hook
+from rich.markup import escape  # noqa: E402 - after the interrupt hook
+
+from ..atomic import install_signal_handlers  # noqa: E402 - after the interrupt hook
+from ..errors import Interrupted, QuadmanipError  # noqa: E402 - after the interrupt hook
+from .params import app as params_app  # noqa: E402 - after the interrupt hook
+from .simulate import compare_cmd, simulate_cmd  # noqa: E402 - after the interrupt hook
 
 app = typer.Typer(
     name="quadmanip",
