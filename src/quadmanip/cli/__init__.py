@@ -40,9 +40,14 @@ app.add_typer(identify_app, name="identify")
 from .size import app as size_app  # noqa: E402
 
 app.add_typer(size_app, name="size")
-from .export import export_model_cmd  # noqa: E402
+from .export import export_log_cmd, export_model_cmd  # noqa: E402
 
 app.command("export-model")(export_model_cmd)
+app.command("export-log")(export_log_cmd)
+from .viz import animate_cmd, view_cmd  # noqa: E402
+
+app.command("animate")(animate_cmd)
+app.command("view")(view_cmd)
 # --- end of subcommand registrations ---
 
 err_console = Console(stderr=True, soft_wrap=True)  # one-line errors stay one line

@@ -37,3 +37,23 @@ def export_model_cmd(
     path = write_model(output, p, fmt, payload_mass)
     console.print(f"wrote {escape(str(path))} ({fmt}, {path.stat().st_size} bytes, "
                   f"payload {payload_mass:g} kg)")
+
+
+def export_log_cmd(
+    run_dir: Annotated[Path, typer.Argument(help="run folder written by quadmanip simulate")],
+    fmt: Annotated[str, typer.Option("--format", help="mcap (Foxglove, PlotJuggler) or parquet")],
+    output: Annotated[Path, typer.Option("-o", "--output", help="file to write")],
+    params: Annotated[str | None, typer.Option(
+        "--params", help="parameters the run was flown with (TOML file or "
+        f"{', '.join(NAMED_SETS)}; default: from summary.json's scenario, else thesis)")] = None,
+) -> None:
+    """Write an existing run as MCAP (Foxglove schemas: transforms, scene, signals) or
+    Parquet (the columns of timeseries.csv)."""
+    from ..logs import export_log, load_run, require_format
+
+    require_format(fmt)
+    check_writable(output)
+    run = load_run(run_dir, params)
+    path = export_log(run, fmt, output)
+    console.print(f"wrote {escape(str(path))} ({fmt}, {run.n} samples, "
+                  f"{path.stat().st_size / 1e6:.1f} MB; parameters: {escape(run.params_source)})")

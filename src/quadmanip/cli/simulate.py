@@ -171,16 +171,28 @@ def simulate_cmd(
     estimator: Annotated[str | None, typer.Option(
         help="override the scenario's estimator: none (true state) or dcm (simulated "
              "sensors)")] = None,
+    log_format: Annotated[str | None, typer.Option(
+        "--log-format", help="also write flight.mcap (Foxglove, PlotJuggler) or "
+        "flight.parquet")] = None,
+    animate: Annotated[bool, typer.Option("--animate", help="also render flight.mp4")] = False,
+    view: Annotated[bool, typer.Option("--view", help="open the browser viewer on the run")
+                    ] = False,
 ) -> None:
     """Fly a scenario (default: the thesis mission; rig_roll, rig_pitch, rig_yaw: the
     thesis's test rigs) and write timeseries.csv, summary.json and figures."""
+    from .viz import check_run_outputs, serve_after_run, write_run_outputs
+
+    check_run_outputs(log_format, animate, view)
     res = _run(scenario, controller, estimator)
     suffix = "-dcm" if res.scenario.estimator == "dcm" and estimator is not None else ""
     out_dir = out if out is not None else Path("runs") / (
         _slug(res.scenario.name) + suffix if res.scenario.is_rig
         else f"{_slug(res.scenario.name)}-{res.scenario.controller}{suffix}")
     files = res.write(out_dir, plots=not no_plots)
+    files += write_run_outputs(res, out_dir, log_format, animate)
     _print_summary(res, files)
+    if view:
+        serve_after_run(res, out_dir)
     if not res.stable:
         console.print(f"[bold red]{escape(res.message)}[/] (data up to then written)")
         raise typer.Exit(EXIT_DIVERGED)
