@@ -296,3 +296,19 @@ def test_ssc32_escape_cancels_and_overlong_line_dropped():
     assert dec.feed(b"#1P900\x1b#2P1200\r") == [ssc32.GroupMove((ssc32.ServoTarget(2, 1200),))]
     assert dec.feed(b"#" * 2000 + b"\rQ\r") == [ssc32.QueryMovement()]
     assert dec.stats.header_errors == 1
+
+
+# ---------------------------------------------------------------- every decoder on garbage
+@settings(max_examples=120, deadline=None)
+@given(st.binary(max_size=600), st.sampled_from(["ssc32", "nmea", "telemetry", "msp"]))
+def test_every_decoder_survives_garbage(data, name):
+    pytest.importorskip("pynmeagps")
+    from quadmanip.links import DECODERS
+
+    dec = DECODERS[name]()
+    got = dec.feed(data) + dec.feed(data[::-1])
+    assert dec.stats.bytes_in == 2 * len(data)
+    if name == "telemetry":
+        for f in got:  # re-encoding a returned frame reproduces a CRC-valid frame
+            raw = telemetry.encode_frame(f.seq, f.type, f.payload)
+            assert ck.crc16_ccitt(raw[2:-2]) == struct.unpack("<H", raw[-2:])[0]

@@ -209,7 +209,7 @@ class Ssc32Decoder:
 
     Lines end at CR (LF ignored); ESC drops the line being typed; a line that
     does not parse, or one longer than :data:`MAX_LINE` bytes, is dropped and
-    counted -- the next CR resynchronises.  ``errors`` keeps the last reasons.
+    counted -- the next CR resynchronises; ``last_error`` keeps the last reason.
     """
 
     def __init__(self) -> None:
@@ -294,10 +294,12 @@ class ServoBank:
         with self._lock:
             now = self._at(t)
             duration = 0.0 if move.time_ms is None else move.time_ms * 1e-3
-            for tg in move.targets:
-                cur = now[tg.channel]
-                if tg.speed_us_s is not None and math.isfinite(cur):
-                    duration = max(duration, abs(tg.pulse_us - cur) / tg.speed_us_s)
+            known = [tg for tg in move.targets if math.isfinite(now[tg.channel])]
+            if not known:  # no channel has a position yet: every one jumps
+                duration = 0.0
+            for tg in known:
+                if tg.speed_us_s is not None:
+                    duration = max(duration, abs(tg.pulse_us - now[tg.channel]) / tg.speed_us_s)
             for tg in move.targets:
                 c = tg.channel
                 cur = now[c]
