@@ -116,3 +116,20 @@ def test_cli_bad_sweep_exit_2(tmp_path, capsys):
         load_sweep("thesis")
     assert main(["sweep", "--missions", "2", "--n", "3"]) == 2
     assert main(["sweep"]) == 2
+
+
+def test_simulate_flies_the_base_scenario_of_a_sweep_file(tmp_path, capsys):
+    import tomllib
+
+    f = tmp_path / "s.toml"
+    f.write_text('name = "short"\nduration = 2.0\n[[target]]\nt_arrive = 1.5\n'
+                 'position = [0.2, 0.0, 0.5]\norientation = [0.0, 0.6, 0.0]\n'
+                 '[sweep.grid]\n"duration" = [1.8, 2.0]\n')
+    from quadmanip.sweep.spec import load_base
+
+    sc, had = load_base(f)
+    assert had and sc.duration == 2.0
+    data = tomllib.loads(f.read_text())
+    assert "sweep" in data  # the file is untouched
+    assert main(["simulate", str(f), "--out", str(tmp_path / "o"), "--no-plots"]) == 0
+    assert "[sweep] table was ignored" in capsys.readouterr().out

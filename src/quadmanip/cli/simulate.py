@@ -15,7 +15,7 @@ from rich.table import Table
 
 from ..control import CONTROLLERS
 from ..errors import QuadmanipError
-from ..sim import BUILTIN_SCENARIOS, SimResult, load_scenario, simulate
+from ..sim import BUILTIN_SCENARIOS, SimResult, simulate
 from ..sim.compare import comparison_markdown
 
 console = Console(soft_wrap=True)
@@ -57,7 +57,12 @@ _ESTIMATORS = ("none", "dcm")
 
 
 def _run(scenario_src: str, controller: str | None, estimator: str | None = None) -> SimResult:
-    sc = load_scenario(scenario_src)
+    from ..sweep.spec import load_base
+
+    sc, had_sweep = load_base(scenario_src)
+    if had_sweep:
+        console.print("note: the file's [sweep] table was ignored (flying the base scenario; "
+                      "`quadmanip sweep` runs the sweep)", markup=False)
     if estimator is not None:
         if estimator not in _ESTIMATORS:
             raise QuadmanipError(f"--estimator {estimator!r}: allowed values are "
@@ -196,7 +201,9 @@ def compare_cmd(
         help="override the scenario's estimator: none or dcm")] = None,
 ) -> None:
     """Fly every available controller on one scenario; write a markdown table and overlays."""
-    base = load_scenario(scenario)
+    from ..sweep.spec import load_base
+
+    base = load_base(scenario)[0]
     if base.is_rig:
         raise QuadmanipError(f"compare: {scenario!r} is a rig scenario (rig = {base.rig!r}); "
                              "compare flies the controllers on a mission")

@@ -51,7 +51,8 @@ from ..sim import prepare
 from ..sim.scenario import BUILTIN_SCENARIOS, Scenario, ScenarioError, _validate
 
 __all__ = ["DISTRIBUTIONS", "PARAM_SECTIONS", "Run", "SweepError", "SweepSpec",
-           "apply_values", "load_sweep", "mission_runs", "runs_digest", "sweep_from_dict"]
+           "apply_values", "load_base", "load_sweep", "mission_runs", "runs_digest",
+           "sweep_from_dict"]
 
 #: First parts of a dotted key that name a ``[params] overrides`` key.
 PARAM_SECTIONS: tuple[str, ...] = ("body", "rotors", "arm", "environment")
@@ -336,9 +337,7 @@ def _check_value(base: Scenario, key: str, value: Any, what: str) -> None:
         raise SweepError(f"{what}: {_one_line(err)}") from None
 
 
-def load_sweep(source: str | Path, n: int | None = None, seed: int | None = None
-               ) -> SweepSpec:
-    """Load a scenario TOML with a ``[sweep]`` table (see the module docstring)."""
+def _read(source: str | Path) -> tuple[dict[str, Any], str]:
     if isinstance(source, str) and source in BUILTIN_SCENARIOS:
         text = resources.files("quadmanip").joinpath("data", "scenarios",
                                                     f"{source}.toml").read_text("utf-8")
@@ -346,14 +345,34 @@ def load_sweep(source: str | Path, n: int | None = None, seed: int | None = None
     else:
         path = Path(source)
         if not path.is_file():
-            raise SweepError(f"sweep scenario {str(source)!r}: no such file")
+            raise SweepError(f"scenario {str(source)!r}: no such file, and not a built-in "
+                             f"scenario (allowed: {', '.join(BUILTIN_SCENARIOS)})")
         text = path.read_text("utf-8")
         origin = str(path)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise SweepError(f"{origin}: TOML syntax error: {err}") from None
+    return data, origin
+
+
+def load_sweep(source: str | Path, n: int | None = None, seed: int | None = None
+               ) -> SweepSpec:
+    """Load a scenario TOML with a ``[sweep]`` table (see the module docstring)."""
+    data, origin = _read(source)
     return sweep_from_dict(data, origin, n=n, seed=seed)
+
+
+def load_base(source: str | Path) -> tuple[Scenario, bool]:
+    """The scenario of a file without its ``[sweep]`` table, and whether it had one
+    (``quadmanip simulate`` flies the base scenario and says the table was ignored)."""
+    if isinstance(source, str) and source in BUILTIN_SCENARIOS:
+        from ..sim import load_scenario
+
+        return load_scenario(source), False
+    data, origin = _read(source)
+    had = data.pop("sweep", None) is not None
+    return _validate(data, origin), had
 
 
 def runs_digest(runs: Sequence[Run]) -> str:
