@@ -5,6 +5,8 @@ from __future__ import annotations
 import copy
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from quadmanip.cli import main
 from quadmanip.sweep import SweepError
@@ -133,3 +135,21 @@ def test_simulate_flies_the_base_scenario_of_a_sweep_file(tmp_path, capsys):
     assert "sweep" in data  # the file is untouched
     assert main(["simulate", str(f), "--out", str(tmp_path / "o"), "--no-plots"]) == 0
     assert "[sweep] table was ignored" in capsys.readouterr().out
+
+
+@settings(max_examples=25, deadline=None)
+@given(masses=st.lists(st.floats(0.01, 1.0), min_size=1, max_size=3, unique=True),
+       b1=st.lists(st.floats(0.0, 0.05), min_size=1, max_size=3, unique=True),
+       n=st.integers(1, 3), seed=st.integers(0, 2**31))
+def test_runs_are_the_product_in_order(masses, b1, n, seed):
+    spec = _spec({"n": n, "seed": seed, "grid": {"payload.0.mass": masses, "arm.b1": b1},
+                  "random": {"duration": {"uniform": [11.0, 12.0]}}})
+    runs = spec.runs(check=False)
+    assert len(runs) == spec.n_runs == len(masses) * len(b1) * n
+    expect = [(m, b) for m in masses for b in b1 for _ in range(n)]
+    assert [(r.scenario.payload[0].mass, r.scenario.params.overrides["arm.b1"])
+            for r in runs] == expect
+    assert [r.cell for r in runs] == sorted(r.cell for r in runs)
+    durations = [r.scenario.duration for r in runs[:n]]
+    assert all(11.0 <= d <= 12.0 for d in durations)
+    assert [r.scenario.duration for r in runs[-n:]] == durations  # common random numbers
