@@ -72,6 +72,9 @@ from .viz import animate_cmd, view_cmd  # noqa: E402
 
 app.command("animate")(animate_cmd)
 app.command("view")(view_cmd)
+from .sweep import sweep_cmd  # noqa: E402
+
+app.command("sweep")(sweep_cmd)
 # --- end of subcommand registrations ---
 
 err_console = Console(stderr=True, soft_wrap=True)  # one-line errors stay one line

@@ -82,7 +82,12 @@ def _record(res: SimResult, **extra: object) -> dict[str, object]:
 
 def _scenario(scenario_src: str, controller: str | None,
               estimator: str | None = None) -> Scenario:
-    sc = load_scenario(scenario_src)
+    from ..sweep.spec import load_base
+
+    sc, had_sweep = load_base(scenario_src)
+    if had_sweep:
+        console.print("note: the file's [sweep] table was ignored (flying the base scenario; "
+                      "`quadmanip sweep` runs the sweep)", markup=False)
     if estimator is not None:
         if estimator not in _ESTIMATORS:
             raise QuadmanipError(f"--estimator {estimator!r}: allowed values are "
@@ -247,7 +252,9 @@ def compare_cmd(
         help="override the scenario's estimator: none or dcm")] = None,
 ) -> None:
     """Fly every available controller on one scenario; write a markdown table and overlays."""
-    base = load_scenario(scenario)
+    from ..sweep.spec import load_base
+
+    base = load_base(scenario)[0]
     if base.is_rig:
         raise QuadmanipError(f"compare: {scenario!r} is a rig scenario (rig = {base.rig!r}); "
                              "compare flies the controllers on a mission")
