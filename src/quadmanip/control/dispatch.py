@@ -23,7 +23,7 @@ def controller_step(kind, controller, t, meas, ref, cmd):  # pragma: no cover - 
     raise NotImplementedError("controller_step is compiled-only; use Controller.step")
 
 
-@overload(controller_step, prefer_literal=True)
+@overload(controller_step, prefer_literal=True, inline="always")
 def _controller_step(kind, controller, t, meas, ref, cmd):
     if not isinstance(kind, types.IntegerLiteral):
         # first typing pass of a caller that asked for literally(kind): compile nothing

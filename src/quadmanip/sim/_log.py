@@ -26,7 +26,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ..kinematics._kernels import ee_pose_kernel, forward_kinematics_kernel, rotation_angle
+from ..kinematics._kernels import euler_zyx, forward_kinematics_kernel, rotation_angle
 from ..signals import (
     A_PWM,
     A_SAT_ROTOR,
@@ -91,7 +91,7 @@ S_COUNTS = STORED.offset("counts")
 S_SIZE = STORED.size
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def log_sample(log, k, x, ref, cmd, meas, mem, sensing):
     """Copy sample ``k``'s signals into ``log = (full, stored, every)``."""
     full, stored, every = log
@@ -135,14 +135,23 @@ def log_sample(log, k, x, ref, cmd, meas, mem, sensing):
 def ee_columns(p, q, q_level, ee, ee_d, pos_err, rot_err):
     """End-effector pose of each row of ``q`` (n, 8) and of ``q_level`` (the planned,
     level configuration), the position error [m] and the rotation angle between the
-    two frames [rad] (thesis-notes: not Euler differences)."""
+    two frames [rad] (thesis-notes: not Euler differences).  One forward kinematics
+    per configuration (``ee_pose_kernel`` is the same transform and ZYX angles)."""
     T = np.empty((4, 4))
     Td = np.empty((4, 4))
+    ang = np.empty(3)
     for k in range(q.shape[0]):
-        ee_pose_kernel(p, q[k], ee[k])
-        ee_pose_kernel(p, q_level[k], ee_d[k])
         forward_kinematics_kernel(p, q[k], T)
         forward_kinematics_kernel(p, q_level[k], Td)
+        for i in range(3):
+            ee[k, i] = T[i, 3]
+            ee_d[k, i] = Td[i, 3]
+        euler_zyx(T[:3, :3], ang)
+        for i in range(3):
+            ee[k, 3 + i] = ang[i]
+        euler_zyx(Td[:3, :3], ang)
+        for i in range(3):
+            ee_d[k, 3 + i] = ang[i]
         pos_err[k] = math.sqrt((T[0, 3] - Td[0, 3]) ** 2 + (T[1, 3] - Td[1, 3]) ** 2
                                + (T[2, 3] - Td[2, 3]) ** 2)
         rot_err[k] = rotation_angle(T[:3, :3], Td[:3, :3])

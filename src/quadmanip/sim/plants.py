@@ -48,13 +48,13 @@ PC_DAMPING = PLANT_CONSTANTS.offset("damping")
 PC_SIZE = PLANT_CONSTANTS.size
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def arm_accel(p, pc, x, u, mp, obar, xdot):
     """``xdot`` (NX,) of the arm plant under the held input ``u`` and payload ``mp``."""
     state_derivative(p, x, u, mp, obar, xdot)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def arm_advance(p, pc, x, u, mp, obar, h, xn):
     """One RK4 step of ``h`` [s] from ``x`` into ``xn``."""
     rk4_step(p, x, u, mp, obar, h, xn)
@@ -78,7 +78,7 @@ def rig_advance(x, axis, inertia, damping, tau, h):
         x[XV + ia] = w + a * h
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def pivot_accel(p, pc, x, u, mp, obar, xdot):
     """``xdot`` of the pivot: only the free axis's rate changes (the rest stays 0)."""
     axis = int(pc[PC_AXIS])
@@ -86,7 +86,7 @@ def pivot_accel(p, pc, x, u, mp, obar, xdot):
     xdot[XV + ia] = (u[UTAU1 + axis] - pc[PC_DAMPING] * x[XV + ia]) / pc[PC_INERTIA]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def pivot_advance(p, pc, x, u, mp, obar, h, xn):
     """The exact step of ``h`` [s] of the free axis from ``x`` into ``xn``."""
     for i in range(NX):
@@ -134,7 +134,7 @@ def plant_advance(kind, plant, u, mp, obar, h, xn):  # pragma: no cover - compil
     raise NotImplementedError
 
 
-@overload(plant_accel, prefer_literal=True)
+@overload(plant_accel, prefer_literal=True, inline="always")
 def _plant_accel(kind, plant, u, mp, obar, xdot):
     if not isinstance(kind, types.IntegerLiteral):
         def force(kind, plant, u, mp, obar, xdot):
@@ -148,7 +148,7 @@ def _plant_accel(kind, plant, u, mp, obar, xdot):
     return impl
 
 
-@overload(plant_advance, prefer_literal=True)
+@overload(plant_advance, prefer_literal=True, inline="always")
 def _plant_advance(kind, plant, u, mp, obar, h, xn):
     if not isinstance(kind, types.IntegerLiteral):
         def force(kind, plant, u, mp, obar, h, xn):

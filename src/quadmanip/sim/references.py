@@ -27,14 +27,14 @@ from ..trajectory import evaluate_piecewise
 __all__ = ["REFERENCE_KINDS", "reference_at", "reference_id"]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def plan_at(bundle, t, Tc, ref):
     """The piecewise quintic at ``t`` into ``ref``."""
     breaks, coeffs = bundle
     evaluate_piecewise(breaks, coeffs, t, ref)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def steps_at(bundle, t, Tc, ref):
     """The setpoint step in force at ``t`` into ``ref[REF_ATT:]``."""
     sp_t, sp_att = bundle
@@ -71,7 +71,7 @@ def reference_at(kind, bundle, t, Tc, ref):  # pragma: no cover - compiled only
     raise NotImplementedError
 
 
-@overload(reference_at, prefer_literal=True)
+@overload(reference_at, prefer_literal=True, inline="always")
 def _reference_at(kind, bundle, t, Tc, ref):
     if not isinstance(kind, types.IntegerLiteral):
         def force(kind, bundle, t, Tc, ref):
