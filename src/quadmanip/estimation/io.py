@@ -354,6 +354,17 @@ def _dataset(fh: object, path: Path, key: str, width: int | None,
 
 
 def _read_broad(path: Path) -> ImuRecording:
+    try:
+        return _read_broad_file(path)
+    except InputError:
+        raise
+    except (OSError, RuntimeError, KeyError, ValueError, TypeError) as exc:
+        # h5py raises these on a damaged file (found by the fuzz layer, tests/faults)
+        raise InputError(f"{path}: damaged or unreadable HDF5 file ({type(exc).__name__}: "
+                         f"{exc})") from None
+
+
+def _read_broad_file(path: Path) -> ImuRecording:
     import h5py
 
     try:

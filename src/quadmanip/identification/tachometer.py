@@ -242,8 +242,12 @@ def read_wav(path: str | Path) -> Recording:
             # scipy warns about unknown chunks (LIST, metadata): harmless here.
             _warnings.simplefilter("ignore", wavfile.WavFileWarning)
             fs, data = wavfile.read(p)
-    except (ValueError, EOFError, OSError) as err:
-        raise InputError(f"recording {str(path)!r}: not a readable WAV file ({err})") from None
+    except Exception as err:  # noqa: BLE001 - scipy's parser raises anything on a damaged file
+        # (UnboundLocalError, ZeroDivisionError found by the fuzz layer, tests/faults)
+        raise InputError(f"recording {str(path)!r}: not a readable WAV file "
+                         f"({type(err).__name__}: {err})") from None
+    if not (isinstance(fs, int | float) and fs > 0):
+        raise InputError(f"recording {str(path)!r}: sampling rate {fs!r} Hz; must be > 0")
     arr = np.asarray(data)
     if arr.dtype.kind == "u":
         bits = 8 * arr.dtype.itemsize
