@@ -164,6 +164,8 @@ def check_output(target: str | os.PathLike[str], *, inputs: Iterable[Any] = (),
             raise InputError(f"{what} {str(target)!r} exists and is not a quadmanip run "
                              f"folder (no {COMPLETE} or summary.json): it would be replaced as "
                              "a whole; choose a new or empty folder")
+        if (p.parent / f".{p.name[:200]}.lock").exists():  # refuse now, not after the run
+            _Lock(p, what).release()
     _writable_dir(p.parent, what)
     return p
 
