@@ -82,7 +82,12 @@ def _record(res: SimResult, **extra: object) -> dict[str, object]:
 
 def _scenario(scenario_src: str, controller: str | None,
               estimator: str | None = None) -> Scenario:
-    sc = load_scenario(scenario_src)
+    from ..sweep.spec import load_base
+
+    sc, had_sweep = load_base(scenario_src)
+    if had_sweep:
+        console.print("note: the file's [sweep] table was ignored (flying the base scenario; "
+                      "`quadmanip sweep` runs the sweep)", markup=False)
     if estimator is not None:
         if estimator not in _ESTIMATORS:
             raise QuadmanipError(f"--estimator {estimator!r}: allowed values are "
@@ -200,6 +205,12 @@ def simulate_cmd(
     estimator: Annotated[str | None, typer.Option(
         help="override the scenario's estimator: none (true state) or dcm (simulated "
              "sensors)")] = None,
+    log_format: Annotated[str | None, typer.Option(
+        "--log-format", help="also write flight.mcap (Foxglove, PlotJuggler) or "
+        "flight.parquet")] = None,
+    animate: Annotated[bool, typer.Option("--animate", help="also render flight.mp4")] = False,
+    view: Annotated[bool, typer.Option("--view", help="open the browser viewer on the run")
+                    ] = False,
 ) -> None:
     """Fly a scenario (default: the thesis mission; rig_roll, rig_pitch, rig_yaw: the
     thesis's test rigs) and write timeseries.csv, summary.json and figures.
@@ -208,6 +219,9 @@ def simulate_cmd(
     and swapped in when complete (``COMPLETE`` marker, ``provenance.json``); Ctrl-C
     or SIGTERM leave the previous results intact (exit 130 / 143).
     """
+    from .viz import check_run_outputs, serve_after_run, write_run_outputs
+
+    check_run_outputs(log_format, animate, view)
     sc = _scenario(scenario, controller, estimator)
     suffix = "-dcm" if sc.estimator == "dcm" and estimator is not None else ""
     default = (short_name(sc.name) + suffix if sc.is_rig
@@ -218,8 +232,11 @@ def simulate_cmd(
     with atomic_folder(out_dir, inputs=inputs, what="--out",
                        record=_record(res, command="simulate")) as staging:
         written = res.write(staging, plots=not no_plots)
+        written += write_run_outputs(res, staging, log_format, animate)
     files = [out_dir / f.relative_to(staging) for f in written]
     _print_summary(res, files)
+    if view:
+        serve_after_run(res, out_dir)
     if not res.stable:
         console.print(f"[bold red]{escape(res.message)}[/] (data up to then written)")
         raise typer.Exit(EXIT_DIVERGED)
@@ -235,7 +252,9 @@ def compare_cmd(
         help="override the scenario's estimator: none or dcm")] = None,
 ) -> None:
     """Fly every available controller on one scenario; write a markdown table and overlays."""
-    base = load_scenario(scenario)
+    from ..sweep.spec import load_base
+
+    base = load_base(scenario)[0]
     if base.is_rig:
         raise QuadmanipError(f"compare: {scenario!r} is a rig scenario (rig = {base.rig!r}); "
                              "compare flies the controllers on a mission")

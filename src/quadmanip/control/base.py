@@ -8,18 +8,21 @@ and the servo torque limits.
 For speed the simulator runs controllers inside its compiled loop: every
 controller is a numba kernel ``step(cparams, cstate, p_nom, t, meas, ref, cmd)`` on
 flat arrays, reached through :func:`quadmanip.control.dispatch.controller_step` by
-its integer ``kind``.  The Python ``step`` calls the same kernel (one
-implementation).
+its ``kind`` (its position in :data:`quadmanip.control.registry.CONTROLLER_KINDS`,
+a compile-time constant of the loop, so a run compiles only its own controller).
+The Python ``step`` calls the same kernel (one implementation).
 
 Flat layouts
 ------------
+All three are declared in :mod:`quadmanip.signals`.
+
 ``meas`` (M_SIZE,)
     ``[q (8), v (8), rotor speeds Omega_1..4 (4)]`` — state estimate in the layout
     of :mod:`quadmanip.state` and the rotor speeds at the last command (for the
     gyroscopic terms of Eqs. FBL_Ta1-FBL_Ta2).
 ``ref`` (REF_SIZE,)
-    See :mod:`quadmanip.trajectory`: positions, velocities, accelerations of
-    ``X, Y, Z, psi, theta1, theta2``.
+    Positions, velocities, accelerations of ``X, Y, Z, psi, theta1, theta2``, then
+    desired ``phi, theta, psi`` with rates and accelerations (the rigs).
 ``cmd`` (C_SIZE,)
     ``[T, tau1, tau2, tau3, tau_j1, tau_j2, phi_d, theta_d]``: the command (layout
     ``quadmanip.state.U*``) and the desired roll and pitch the controller derived
@@ -37,8 +40,25 @@ import numpy as np
 from .._validate import scalar, vector
 from ..params import SystemParams
 from ..params.layout import params_array
-from ..state import NQ, NU, NV, UJ1, UJ2, UT, UTAU1, UTAU3
-from ..trajectory import NRV, REF_SIZE
+from ..signals import (
+    C_PHI_D,
+    C_SIZE,
+    C_THETA_D,
+    M_OMEGA,
+    M_Q,
+    M_SIZE,
+    M_V,
+    NRA,
+    NRV,
+    REF_ACC,
+    REF_ATT,
+    REF_ATT_ACC,
+    REF_ATT_VEL,
+    REF_POS,
+    REF_SIZE,
+    REF_VEL,
+)
+from ..state import NQ, NV, UJ1, UJ2, UT, UTAU1, UTAU3
 
 __all__ = [
     "C_PHI_D",
@@ -54,15 +74,6 @@ __all__ = [
     "Measurement",
     "Reference",
 ]
-
-M_Q = 0
-M_V = NQ
-M_OMEGA = NQ + NV
-M_SIZE = M_OMEGA + 4
-
-C_PHI_D = NU
-C_THETA_D = NU + 1
-C_SIZE = NU + 2
 
 
 @dataclass(frozen=True)
@@ -90,26 +101,43 @@ class Measurement:
         return out
 
 
+def _zeros3() -> np.ndarray:
+    return np.zeros(NRA)
+
+
 @dataclass(frozen=True)
 class Reference:
-    """Desired ``X, Y, Z, psi, theta1, theta2`` with first and second derivatives."""
+    """Desired ``X, Y, Z, psi, theta1, theta2`` with first and second derivatives, and
+    (the rigs' attitude controller) desired ``phi, theta, psi`` with their derivatives.
+
+    Layout: :data:`quadmanip.signals.REFERENCE`.
+    """
 
     pos: np.ndarray
     vel: np.ndarray
     acc: np.ndarray
+    att: np.ndarray = field(default_factory=_zeros3)
+    att_vel: np.ndarray = field(default_factory=_zeros3)
+    att_acc: np.ndarray = field(default_factory=_zeros3)
 
     @classmethod
     def from_array(cls, ref: Any) -> Reference:
         """From the flat reference vector (REF_SIZE,)."""
         r = vector("reference", ref, REF_SIZE)
-        return cls(r[:NRV].copy(), r[NRV:2 * NRV].copy(), r[2 * NRV:].copy())
+        return cls(r[REF_POS:REF_POS + NRV].copy(), r[REF_VEL:REF_VEL + NRV].copy(),
+                   r[REF_ACC:REF_ACC + NRV].copy(), r[REF_ATT:REF_ATT + NRA].copy(),
+                   r[REF_ATT_VEL:REF_ATT_VEL + NRA].copy(),
+                   r[REF_ATT_ACC:REF_ATT_ACC + NRA].copy())
 
     def as_array(self) -> np.ndarray:
         """The flat ``ref`` vector (REF_SIZE,)."""
         out = np.empty(REF_SIZE)
-        out[:NRV] = vector("reference.pos", self.pos, NRV)
-        out[NRV:2 * NRV] = vector("reference.vel", self.vel, NRV)
-        out[2 * NRV:] = vector("reference.acc", self.acc, NRV)
+        out[REF_POS:REF_POS + NRV] = vector("reference.pos", self.pos, NRV)
+        out[REF_VEL:REF_VEL + NRV] = vector("reference.vel", self.vel, NRV)
+        out[REF_ACC:REF_ACC + NRV] = vector("reference.acc", self.acc, NRV)
+        out[REF_ATT:REF_ATT + NRA] = vector("reference.att", self.att, NRA)
+        out[REF_ATT_VEL:REF_ATT_VEL + NRA] = vector("reference.att_vel", self.att_vel, NRA)
+        out[REF_ATT_ACC:REF_ATT_ACC + NRA] = vector("reference.att_acc", self.att_acc, NRA)
         return out
 
 
@@ -163,9 +191,13 @@ class Controller(Protocol):
 class CompiledController(ABC):
     """Base of the built-in controllers: Python API over one compiled kernel.
 
-    Subclasses set ``name``, ``kind`` (the dispatcher's id) and fill ``cparams``
-    (gains, fixed) and ``cstate`` (memory, changed by every step) in ``__init__``,
-    and implement :meth:`reset` to re-initialise ``cstate``.
+    A controller kind is one module with a subclass that sets ``name`` (the scenario's
+    ``controller = ...``), ``kernel`` (its numba step, ``staticmethod``-wrapped),
+    ``gains_type`` (its pydantic gains record) and ``plant`` (the plant kind it
+    flies), fills ``cparams`` (gains, fixed) and ``cstate`` (memory) in ``__init__``
+    and implements :meth:`reset`; plus one entry in
+    :data:`quadmanip.control.registry.CONTROLLER_KINDS` (its position there is
+    its ``kind``, the loop's compile-time id).  ``CONTRIBUTING.md`` shows one.
 
     Attributes
     ----------
@@ -174,7 +206,12 @@ class CompiledController(ABC):
     """
 
     name: ClassVar[str] = "base"
-    kind: ClassVar[int] = 0
+    #: The numba kernel ``step(cparams, cstate, p_nom, t, meas, ref, cmd)``.
+    kernel: ClassVar[Any] = None
+    #: The gains record (pydantic model) the constructor accepts.
+    gains_type: ClassVar[Any] = None
+    #: The plant kind it flies (:data:`quadmanip.sim.plants.PLANT_KINDS`).
+    plant: ClassVar[str] = "arm"
 
     def __init__(self, params: SystemParams, dt: float) -> None:
         self.params = params
@@ -183,15 +220,20 @@ class CompiledController(ABC):
         self.cparams = np.zeros(0)
         self.cstate = np.zeros(0)
 
+    @property
+    def kind(self) -> int:
+        """The loop's compile-time id: the position in the registry."""
+        from .registry import kind_of
+
+        return kind_of(type(self))
+
     @abstractmethod
     def reset(self) -> None:
         """Re-initialise the controller memory."""
 
     def step(self, t: float, measurement: Measurement, reference: Reference) -> Command:
         """One control sample: the same compiled kernel the simulator calls."""
-        from .dispatch import controller_step
-
         cmd = np.empty(C_SIZE)
-        controller_step(self.kind, self.cparams, self.cstate, self.p_nom, float(t),
-                        measurement.as_array(), reference.as_array(), cmd)
+        type(self).kernel(self.cparams, self.cstate, self.p_nom, float(t),
+                          measurement.as_array(), reference.as_array(), cmd)
         return Command.from_array(cmd)
