@@ -88,3 +88,18 @@ def test_read_only_everywhere_falls_back_to_a_temporary_cache(tmp_path, monkeypa
     finally:
         for d in (pkg, pkg / "sub", pkg / "__pycache__", pkg / "sub" / "__pycache__", ro):
             d.chmod(0o755)
+
+
+def test_no_usable_cache_location_warns_once_and_uses_a_temporary_cache(tmp_path, monkeypatch):
+    """The fallback itself, for any user (root ignores permissions; the read-only case
+    for real runs as 'nobody' in tests/faults/test_processes.py)."""
+    pkg = _pkg(tmp_path)
+    monkeypatch.setattr(config, "CACHE_DIR", "")
+    monkeypatch.setenv("NUMBA_CACHE_DIR", "")
+    monkeypatch.setattr(_jitcache, "_locator_kind", lambda root: None)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        drop_stale_caches(pkg)
+    msgs = [str(w.message) for w in caught if issubclass(w.category, QuadmanipWarning)]
+    assert len(msgs) == 1 and "no writable cache folder" in msgs[0]
+    assert config.CACHE_DIR == _jitcache.FALLBACK_DIR and os.path.isdir(config.CACHE_DIR)

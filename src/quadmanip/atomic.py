@@ -14,7 +14,8 @@ Every command that writes goes through this module (``docs/faults.md``).  The AP
     The same for writers that take a path (``np.savetxt``, ``savefig``, h5py).
 :func:`write_text`, :func:`write_json`
     One-call forms of :func:`atomic_file`; :func:`write_json` writes strict JSON
-    (:func:`strict_json`: no ``NaN``/``Infinity`` tokens).
+    (:func:`strict_json`: no ``NaN``/``Infinity`` tokens; :func:`dumps_strict` for
+    JSON printed on stdout).
 :func:`atomic_folder`
     Context manager for a run folder: takes a lock (two writers cannot
     interleave: the second is refused), yields a staging folder beside the
@@ -68,6 +69,7 @@ __all__ = [
     "atomic_folder",
     "atomic_path",
     "check_output",
+    "dumps_strict",
     "install_signal_handlers",
     "is_complete",
     "provenance",
@@ -353,10 +355,15 @@ def strict_json(obj: Any) -> Any:
     return out
 
 
+def dumps_strict(obj: Any, **kw: Any) -> str:
+    """``json.dumps`` of :func:`strict_json` ``(obj)``: never a NaN or Infinity token."""
+    return json.dumps(strict_json(obj), allow_nan=False, **kw)
+
+
 def write_json(target: str | os.PathLike[str], obj: Any, *, inputs: Iterable[Any] = (),
                what: str = "output") -> Path:
     """Write ``obj`` as strict JSON (:func:`strict_json`) to ``target`` atomically."""
-    text = json.dumps(strict_json(obj), indent=2, allow_nan=False) + "\n"
+    text = dumps_strict(obj, indent=2) + "\n"
     return write_text(target, text, inputs=inputs, what=what)
 
 

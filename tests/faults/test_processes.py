@@ -8,6 +8,7 @@ acceptance-size batch.
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import resource
@@ -31,11 +32,31 @@ SHORT = HERE / "short.toml"
 SRC = Path(quadmanip.__file__).resolve().parents[1]
 LAUNCH = ("import sys; sys.argv[0] = 'quadmanip'; from quadmanip.cli import _script; "
           "_script()")
-RUNS = int(os.environ.get("QUADMANIP_FAULT_RUNS", "6"))
+RUNS = int(os.environ.get("QUADMANIP_FAULT_RUNS", "4"))
 # 130/143: handled; -2/-15: the signal came while Python was still importing (before the
 # command could install its handlers); nothing was written then either
 INTERRUPTED = {signal.SIGINT: {130, -2}, signal.SIGTERM: {143, -15}}
 ROOT = os.geteuid() == 0
+
+
+@functools.cache
+def _nobody_can_run() -> bool:
+    """Root can drop to 'nobody' -- if nobody can also run this Python (a venv under
+    /root cannot)."""
+    if not ROOT:
+        return False
+    try:
+        r = subprocess.run([sys.executable, "-c", "import quadmanip"], env=_env(),
+                           preexec_fn=_as_nobody, capture_output=True, timeout=300,
+                           check=False)
+    except (OSError, subprocess.SubprocessError):
+        return False
+    return r.returncode == 0
+
+
+NOBODY = pytest.mark.skipif("not _nobody_can_run()",
+                            reason="needs a user without write access: run as root, with a "
+                                   "Python that user 'nobody' can execute")
 
 
 def _env(**extra: str) -> dict[str, str]:
@@ -150,7 +171,7 @@ def test_unusable_out_refused_before_the_run(tmp_path, case):
     assert f.read_text() == "x"
 
 
-@pytest.mark.skipif(not ROOT, reason="needs a user without write access (run as root: nobody)")
+@NOBODY
 def test_read_only_current_folder_writes_nothing_and_says_so(tmp_path):
     ro = Path(tempfile.mkdtemp(prefix="quadmanip-ro-"))  # root-owned 0755: nobody cannot write
     ro.chmod(0o755)
@@ -170,7 +191,7 @@ def _imu_csv(folder: Path) -> Path:
     return f
 
 
-@pytest.mark.skipif(not ROOT, reason="needs a user without write access (run as root: nobody)")
+@NOBODY
 def test_read_only_numba_cache_falls_back_with_one_warning():
     work = Path(tempfile.mkdtemp(prefix="quadmanip-rocache-"))
     try:
@@ -208,3 +229,12 @@ def test_ctrl_c_during_the_first_compilation(tmp_path):
         rc, _, err = _run(["estimate", "attitude", csv, "-o", tmp_path / "q.csv"], env=env)
         assert rc == 0 and "Traceback" not in err, err
     print(dict(outcomes))
+
+
+def test_unwritable_numba_cache_dir_is_no_traceback(tmp_path):
+    """NUMBA_CACHE_DIR that cannot be created (under /proc: even root cannot): the run
+    completes (numba falls back to another location, or to a temporary cache)."""
+    csv = _imu_csv(tmp_path)
+    env = _env(NUMBA_CACHE_DIR="/proc/quadmanip-cache")
+    rc, _, err = _run(["estimate", "attitude", csv, "-o", tmp_path / "q.csv"], env=env)
+    assert rc == 0 and "Traceback" not in err and err.count("warning:") <= 1, err

@@ -62,10 +62,11 @@ def test_grid_random_seeds_order_and_keys():
 
 
 def test_vector_entries_gains_and_n_override():
-    spec = _spec({"grid": {"initial.q.2": [0.0, 0.2], "gains.fmrlc.learning_gain": [0.05]}})
+    # a real key: every [gains.<controller>] table is validated (issue 16), flown or not
+    spec = _spec({"grid": {"initial.q.2": [0.0, 0.2], "gains.fbl.kp_xy": [1.5]}})
     runs = spec.runs(check=False)
     assert [r.scenario.initial.q[2] for r in runs] == [0.0, 0.2]
-    assert runs[0].scenario.gains == {"fmrlc": {"learning_gain": 0.05}}
+    assert runs[0].scenario.gains == {"fbl": {"kp_xy": 1.5}}
     spec = _spec({"n": 5, "random": {"payload.0.mass": {"uniform": [0.05, 0.25]}}})
     assert _spec(spec and {"n": 5, "random": {"payload.0.mass": {"uniform": [0.05, 0.25]}}}
                  ).n_runs == 5

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 from typing import Annotated
@@ -11,7 +10,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from ..atomic import atomic_path, check_output, write_text
+from ..atomic import atomic_path, check_output, dumps_strict, write_text
 from ..errors import InputError
 from ..identification import (
     FIT_NAMES,
@@ -87,7 +86,7 @@ def rotor_speed(
     for w in res.warnings:
         _err.print(f"warning: {w}", highlight=False, markup=False)
     if as_json:
-        typer.echo(json.dumps({"omega_rad_s": res.omega_rad_s, "rpm": res.rpm,
+        typer.echo(dumps_strict({"omega_rad_s": res.omega_rad_s, "rpm": res.rpm,
                                "uncertainty_rad_s": res.uncertainty_rad_s}))
         return
     table = Table(title=f"rotor speed ({res.blades} blades)", show_header=True)
@@ -170,7 +169,7 @@ def rotor(
         with atomic_path(plot_path, inputs=inputs, what="--plot") as tmp:
             plot_identification(res, tmp)
     if as_json:
-        typer.echo(json.dumps(res.to_dict(), indent=2))
+        typer.echo(dumps_strict(res.to_dict(), indent=2))
     else:
         table = Table(title=f"rotor fits: {rig.name} (PWM {res.pwm_range_us[0]:g}-"
                       f"{res.pwm_range_us[1]:g} us, moment from {res.moment_source})")

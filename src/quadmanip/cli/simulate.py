@@ -16,7 +16,7 @@ from ..atomic import atomic_folder, check_output, provenance, short_name
 from ..control import CONTROLLERS
 from ..errors import EXIT_DIVERGED, QuadmanipError
 from ..params import NAMED_SETS
-from ..sim import BUILTIN_SCENARIOS, Scenario, SimResult, load_scenario, simulate
+from ..sim import BUILTIN_SCENARIOS, Scenario, SimResult, simulate
 from ..sim.compare import comparison_markdown
 
 console = Console(soft_wrap=True)
@@ -74,10 +74,6 @@ def _out_folder(out: Path | None, default: str, inputs: list[Path]) -> Path:
         raise QuadmanipError(f"{err} (nothing written; give --out)") from None
 
 
-def _record(res: SimResult, **extra: object) -> dict[str, object]:
-    sc = res.scenario
-    seeds = {"sensors": sc.sensors.seed} if sc.estimator == "dcm" else {}
-    return provenance(scenario=sc, params=res.params, seeds=seeds, **extra)
 
 
 def _scenario(scenario_src: str, controller: str | None,
@@ -230,8 +226,8 @@ def simulate_cmd(
     out_dir = _out_folder(out, default, inputs)
     res = _run(sc)
     with atomic_folder(out_dir, inputs=inputs, what="--out",
-                       record=_record(res, command="simulate")) as staging:
-        written = res.write(staging, plots=not no_plots)
+                       record=res.provenance(command="simulate")) as staging:
+        written = res.write_files(staging, plots=not no_plots)
         written += write_run_outputs(res, staging, log_format, animate)
     files = [out_dir / f.relative_to(staging) for f in written]
     _print_summary(res, files)
@@ -272,7 +268,7 @@ def compare_cmd(
                                          command="compare",
                                          controllers=list(CONTROLLERS))) as staging:
         for res in results:
-            res.write(staging / res.scenario.controller, plots=not no_plots)
+            res.write_files(staging / res.scenario.controller, plots=not no_plots)
         (staging / "comparison.md").write_text(md)
         overlays = []
         if not no_plots:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Annotated
@@ -11,6 +10,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
+from ..atomic import dumps_strict
 from ..errors import InputError
 from ..params import GRAM_FORCE_N, NAMED_SETS, SystemParams, load_params
 from ..sizing import (
@@ -47,7 +47,7 @@ ParamsOpt = Annotated[str, typer.Option(
 
 def _show(figs: Sequence[SizingFigure], title: str, as_json: bool) -> None:
     if as_json:
-        typer.echo(json.dumps([f.to_dict() for f in figs], indent=2))
+        typer.echo(dumps_strict([f.to_dict() for f in figs], indent=2))
         return
     table = Table(title=title, show_lines=True)
     table.add_column("figure")

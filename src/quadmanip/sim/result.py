@@ -134,18 +134,52 @@ class SimResult:
         np.savetxt(path, self.log[:, idx], delimiter=",", header=",".join(CSV_COLUMNS),
                    comments="", fmt="%.10g")
 
-    def write(self, out_dir: str | Path, plots: bool = True) -> list[Path]:
-        """Write ``timeseries.csv``, ``summary.json`` and (optionally) the figures."""
-        out = Path(out_dir)
+    def provenance(self, **extra: Any) -> dict[str, Any]:
+        """The run's provenance record (:func:`quadmanip.atomic.provenance`): package
+        version and commit, the resolved scenario and parameter set, the seeds."""
+        from ..atomic import provenance
+
+        sc = self.scenario
+        seeds = {"sensors": sc.sensors.seed} if sc.estimator == "dcm" else {}
+        return provenance(scenario=sc, params=self.params, seeds=seeds, **extra)
+
+    def write_files(self, folder: str | Path, plots: bool = True) -> list[Path]:
+        """Write ``timeseries.csv``, ``summary.json`` (strict JSON: NaN as null, see
+        :func:`quadmanip.atomic.strict_json`) and the figures into ``folder`` as they are.
+
+        For a folder being built by :func:`quadmanip.atomic.atomic_folder` (the CLI adds
+        its own files to the same run folder); :meth:`write` is the atomic form.
+        """
+        from ..atomic import strict_json
+
+        out = Path(folder)
         out.mkdir(parents=True, exist_ok=True)
         written = [out / "timeseries.csv", out / "summary.json"]
         self.to_csv(written[0])
-        written[1].write_text(json.dumps(self.summary(), indent=2, allow_nan=True) + "\n")
+        written[1].write_text(json.dumps(strict_json(self.summary()), indent=2,
+                                         allow_nan=False) + "\n")
         if plots:
             from .plots import plot_result
 
             written += plot_result(self, out)
         return written
+
+    def write(self, out_dir: str | Path, plots: bool = True) -> list[Path]:
+        """Write the run folder atomically: ``timeseries.csv``, ``summary.json``, the
+        figures, ``provenance.json`` and the ``COMPLETE`` marker.
+
+        The folder is built beside ``out_dir`` and swapped in when complete
+        (:func:`quadmanip.atomic.atomic_folder`): an interrupted write leaves the
+        previous results intact, two writers cannot interleave, a full disk is a
+        one-line :class:`~quadmanip.errors.InputError`.  Returns the files written
+        (their final paths).
+        """
+        from ..atomic import atomic_folder
+
+        target = Path(out_dir)
+        with atomic_folder(target, record=self.provenance()) as staging:
+            files = self.write_files(staging, plots=plots)
+        return [target / f.relative_to(staging) for f in files]
 
 
 def divergence(status: int, k_end: int, var: int, x: np.ndarray, Tc: float) -> tuple[str, int]:

@@ -423,13 +423,16 @@ def _validate(data: dict[str, Any], origin: str) -> Scenario:
         raise ScenarioError(f"invalid scenario {origin}: {validation_message(err)}") from None
 
 
-def load_scenario(source: str | Path) -> Scenario:
-    """Load a scenario from a TOML file or a built-in name (``"thesis"``).
+def scenario_data(source: str | Path) -> tuple[dict[str, Any], str]:
+    """The TOML tables of a scenario file or built-in name, and its origin for messages.
+
+    A UTF-8 BOM is dropped, a binary file is named as such, and a relative ``[params]
+    file`` is resolved against the scenario's folder.  Shared by :func:`load_scenario`
+    and the sweep reader (which strips its ``[sweep]`` table first).
 
     Raises
     ------
     ScenarioError
-        Missing file, TOML syntax error, or an invalid key or value.
     """
     if isinstance(source, str) and source in BUILTIN_SCENARIOS:
         text = resources.files("quadmanip").joinpath("data", "scenarios",
@@ -451,10 +454,28 @@ def load_scenario(source: str | Path) -> Scenario:
         raise ScenarioError(str(err)) from None
     if not isinstance(source, str) or source not in BUILTIN_SCENARIOS:
         _resolve_params_file(data, Path(source).parent)
+    return data, origin
+
+
+def scenario_from_data(data: dict[str, Any], origin: str) -> Scenario:
+    """Validate a scenario's tables; warn (:class:`~quadmanip.errors.QuadmanipWarning`)
+    about tables the run will not use."""
     sc = _validate(data, origin)
     for note in sc.unused_tables():
-        warnings.warn(f"{origin}: {note}", QuadmanipWarning, stacklevel=2)
+        warnings.warn(f"{origin}: {note}", QuadmanipWarning, stacklevel=3)
     return sc
+
+
+def load_scenario(source: str | Path) -> Scenario:
+    """Load a scenario from a TOML file or a built-in name (``"thesis"``).
+
+    Raises
+    ------
+    ScenarioError
+        Missing, binary or non-UTF-8 file, TOML syntax error, or invalid keys and
+        values (all of them, on one line).
+    """
+    return scenario_from_data(*scenario_data(source))
 
 
 def _resolve_params_file(data: dict[str, Any], folder: Path) -> None:

@@ -37,10 +37,8 @@ import hashlib
 import itertools
 import json
 import math
-import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -48,7 +46,14 @@ import numpy as np
 
 from ..errors import InputError
 from ..sim import prepare
-from ..sim.scenario import BUILTIN_SCENARIOS, Scenario, ScenarioError, _validate
+from ..sim.scenario import (
+    BUILTIN_SCENARIOS,
+    Scenario,
+    ScenarioError,
+    _validate,
+    scenario_data,
+    scenario_from_data,
+)
 
 __all__ = ["DISTRIBUTIONS", "PARAM_SECTIONS", "Run", "SweepError", "SweepSpec",
            "apply_values", "load_base", "load_sweep", "mission_runs", "runs_digest",
@@ -338,22 +343,8 @@ def _check_value(base: Scenario, key: str, value: Any, what: str) -> None:
 
 
 def _read(source: str | Path) -> tuple[dict[str, Any], str]:
-    if isinstance(source, str) and source in BUILTIN_SCENARIOS:
-        text = resources.files("quadmanip").joinpath("data", "scenarios",
-                                                    f"{source}.toml").read_text("utf-8")
-        origin = f"built-in {source!r}"
-    else:
-        path = Path(source)
-        if not path.is_file():
-            raise SweepError(f"scenario {str(source)!r}: no such file, and not a built-in "
-                             f"scenario (allowed: {', '.join(BUILTIN_SCENARIOS)})")
-        text = path.read_text("utf-8")
-        origin = str(path)
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        raise SweepError(f"{origin}: TOML syntax error: {err}") from None
-    return data, origin
+    # the scenario reader's checks (BOM, binary file, [params] file beside the scenario)
+    return scenario_data(source)
 
 
 def load_sweep(source: str | Path, n: int | None = None, seed: int | None = None
@@ -372,7 +363,7 @@ def load_base(source: str | Path) -> tuple[Scenario, bool]:
         return load_scenario(source), False
     data, origin = _read(source)
     had = data.pop("sweep", None) is not None
-    return _validate(data, origin), had
+    return scenario_from_data(data, origin), had
 
 
 def runs_digest(runs: Sequence[Run]) -> str:
