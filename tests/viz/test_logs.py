@@ -6,6 +6,8 @@ import json
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from quadmanip.cli import main
 from quadmanip.errors import InputError
@@ -160,3 +162,21 @@ def test_export_log_bad_input(case, run_dir, tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert rc == 2 and err.startswith("error:") and "\n" not in err, err
     assert not (tmp_path / "f.mcap").exists()
+
+
+@settings(max_examples=20, deadline=None)
+@given(n=st.integers(1, 50), ncols=st.integers(1, 5), with_run=st.booleans(),
+       seed=st.integers(0, 2**31))
+def test_parquet_round_trip_property(tmp_path_factory, n, ncols, with_run, seed):
+    rng = np.random.default_rng(seed)
+    cols = {f"c{i}": rng.normal(size=n) * 10.0 ** rng.integers(-300, 300) for i in range(ncols)}
+    run = rng.integers(0, 5, n) if with_run else None
+    out = tmp_path_factory.mktemp("pq") / "p.parquet"
+    ts = read_timeseries_parquet(write_timeseries_parquet(out, cols, run=run))
+    assert list(ts.columns) == list(cols)
+    for k, v in cols.items():
+        np.testing.assert_array_equal(ts.columns[k], v)  # bit-exact float64
+    if with_run:
+        np.testing.assert_array_equal(ts.run, run)
+    else:
+        assert ts.run is None

@@ -67,3 +67,25 @@ def test_simulate_bad_log_format_fails_before_the_run(scenario, tmp_path, capsys
                  "ulog"]) == 2
     assert "allowed values are mcap, parquet" in capsys.readouterr().err
     assert not (tmp_path / "r").exists()
+
+
+def test_thesis_mission_10s_clip_renders_headless(tmp_path):
+    """The first 10 s of the thesis mission (hover to target 1) as MP4: frame count by
+    ffmpeg's own count; low resolution and 5 fps keep the test short (the full-size
+    timing is in docs/visualisation.md, from benchmarks/bench_viz.py)."""
+    import imageio.v2 as iio
+
+    from quadmanip.logs import run_from_result
+    from quadmanip.sim import load_scenario, simulate
+    from quadmanip.viz import AnimationOptions, animate_run
+
+    sc = load_scenario("thesis").model_copy(update={"duration": 10.0})
+    res = simulate(sc)
+    assert res.stable
+    info = animate_run(run_from_result(res), tmp_path / "clip.mp4",
+                       AnimationOptions(fps=5, width=320, height=240))
+    print(f"10 s thesis clip: {info.frames} frames in {info.seconds:.1f} s")
+    assert info.frames == 50  # 0 .. 9.8 s: the log's last sample is at 9.999 s
+    reader = iio.get_reader(tmp_path / "clip.mp4", format="FFMPEG")
+    assert reader.count_frames() == info.frames
+    reader.close()

@@ -97,14 +97,12 @@ class RunLog:
             return np.zeros((0, 6))
         ref = np.stack([self.columns[c] for c in EE_REF_NAMES], axis=1)
         t = self.t
-        out: list[np.ndarray] = []
-        start = 0
-        for k in range(1, self.n + 1):
-            if k == self.n or np.max(np.abs(ref[k] - ref[start])) > 1e-9:
-                if t[k - 1] - t[start] >= TARGET_HOLD_S:
-                    out.append(ref[start])
-                start = k
-        return np.array(out) if out else np.zeros((0, 6))
+        # split where the reference moves (> 1e-9 per sample); keep stretches >= the hold
+        moved = np.flatnonzero(np.max(np.abs(np.diff(ref, axis=0)), axis=1) > 1e-9) + 1
+        starts = np.concatenate([[0], moved])
+        ends = np.concatenate([moved, [self.n]]) - 1
+        keep = (t[ends] - t[starts]) >= TARGET_HOLD_S
+        return ref[starts[keep]] if np.any(keep) else np.zeros((0, 6))
 
     def index_at(self, time: float) -> int:
         """Index of the last sample at or before ``time`` (clamped to the run)."""
