@@ -28,11 +28,12 @@ def test_export_model_files_load(tmp_path):
 
 @pytest.mark.parametrize("args", [
     ["--format", "sdf", "-o", "{tmp}/q.sdf"],
-    ["--format", "urdf", "-o", "{tmp}/missing/q.urdf"],
+    ["--format", "urdf", "-o", "{tmp}/afile/q.urdf"],  # parent is a file
     ["--format", "urdf", "--payload-mass", "-1", "-o", "{tmp}/q.urdf"],
     ["--format", "urdf", "--params", "no_such_set", "-o", "{tmp}/q.urdf"],
 ])
 def test_export_model_bad_input(args, tmp_path, capsys):
+    (tmp_path / "afile").write_text("not a folder")
     rc = main(["export-model"] + [a.format(tmp=tmp_path) for a in args])
     assert rc == 2
     err = capsys.readouterr().err.strip()

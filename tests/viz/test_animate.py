@@ -94,9 +94,10 @@ def test_follow_keeps_body_centred(run_dir):
     (["--fps", "0"], "--fps"),
     (["--frame", "99", "-o", "{tmp}/f.png"], "--frame"),
     (["--frame", "1", "-o", "{tmp}/f.mp4"], ".png"),
-    (["-o", "{tmp}/missing/f.mp4"], "does not exist"),
+    (["-o", "{tmp}/afile/f.mp4"], "is a file"),
 ])
 def test_animate_bad_input(args, msg, run_dir, tmp_path, capsys):
+    (tmp_path / "afile").write_text("not a folder")
     rc = main(["animate", str(run_dir)] + [a.format(tmp=tmp_path) for a in args])
     err = capsys.readouterr().err.strip()
     assert rc == 2 and msg in err and "\n" not in err, err

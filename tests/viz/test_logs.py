@@ -155,7 +155,8 @@ def test_export_log_bad_input(case, run_dir, tmp_path, capsys):
     elif case == "format":
         fmt = "ulog"
     elif case == "unwritable":
-        target = str(tmp_path / "missing" / "f.mcap")
+        (tmp_path / "afile").write_text("not a folder")
+        target = str(tmp_path / "afile" / "f.mcap")
     else:
         src = str(tmp_path / "nope")
     rc = main(["export-log", src, "--format", fmt, "-o", target])
@@ -180,3 +181,18 @@ def test_parquet_round_trip_property(tmp_path_factory, n, ncols, with_run, seed)
         np.testing.assert_array_equal(ts.run, run)
     else:
         assert ts.run is None
+
+
+def test_parameters_from_provenance(run_dir, tmp_path):
+    """A run folder's provenance.json (written by simulate) gives the parameters: the
+    transforms then follow its link lengths, not the thesis's."""
+    from quadmanip.atomic import provenance
+    from quadmanip.params import thesis, with_overrides
+
+    p = with_overrides(thesis(), {"arm.L1": 0.12, "arm.L2": 0.2})
+    (run_dir / "provenance.json").write_text(json.dumps(provenance(params=p)))
+    run = load_run(run_dir)
+    assert run.params == p and run.params_source == "provenance.json"
+    _, _, msgs, _, _ = read_mcap(write_mcap(tmp_path / "f.mcap", run).path)
+    tf = msgs["/tf/end_effector"][0][1]
+    assert tf.translation.x == pytest.approx(0.2)

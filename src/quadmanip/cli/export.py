@@ -9,8 +9,8 @@ import typer
 from rich.console import Console
 from rich.markup import escape
 
-from .._atomic import check_writable
 from .._validate import scalar
+from ..atomic import check_output
 from ..errors import InputError
 from ..params import NAMED_SETS, load_params
 
@@ -32,7 +32,7 @@ def export_model_cmd(
     if fmt not in FORMATS:
         raise InputError(f"--format {fmt!r}: allowed values are {', '.join(FORMATS)}")
     scalar("--payload-mass", payload_mass, lo=0.0)
-    check_writable(output)
+    check_output(output, inputs=[params], what="-o")
     p = load_params(params)
     path = write_model(output, p, fmt, payload_mass)
     console.print(f"wrote {escape(str(path))} ({fmt}, {path.stat().st_size} bytes, "
@@ -52,7 +52,7 @@ def export_log_cmd(
     from ..logs import export_log, load_run, require_format
 
     require_format(fmt)
-    check_writable(output)
+    check_output(output, inputs=[run_dir / "timeseries.csv"], what="-o")
     run = load_run(run_dir, params)
     path = export_log(run, fmt, output)
     console.print(f"wrote {escape(str(path))} ({fmt}, {run.n} samples, "

@@ -9,7 +9,7 @@ import typer
 from rich.console import Console
 from rich.markup import escape
 
-from .._atomic import check_writable
+from ..atomic import check_output
 from ..params import NAMED_SETS
 
 console = Console(soft_wrap=True)
@@ -54,7 +54,7 @@ def animate_cmd(
 
             raise InputError(f"-o {str(out)!r}: with --frame the output must be a .png")
     if output is not None or run_dir.is_dir():
-        check_writable(out)
+        check_output(out, inputs=[run_dir / "timeseries.csv"], what="-o")
     run = load_run(run_dir, params)
     if frame is not None:
         path = render_frame(run, frame, out, opt)
@@ -89,7 +89,7 @@ def write_run_outputs(result: object, out_dir: Path, log_format: str | None,
 
     if log_format is None and not animate:
         return []
-    run = run_from_result(result, name=out_dir.name)  # type: ignore[arg-type]
+    run = run_from_result(result)  # type: ignore[arg-type]
     files = []
     if log_format is not None:
         files.append(export_log(run, log_format, out_dir / f"flight.{log_format}"))
@@ -133,7 +133,7 @@ def serve_after_run(result: object, out_dir: Path) -> None:
     from ..viz.viewer import serve
 
     try:
-        serve(run_from_result(result, name=out_dir.name),  # type: ignore[arg-type]
+        serve(run_from_result(result),  # type: ignore[arg-type]
               on_ready=_announce)
     except KeyboardInterrupt:  # stopping the viewer keeps the run's own exit code
         console.print("viewer stopped")

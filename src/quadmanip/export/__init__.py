@@ -19,7 +19,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Literal
 
-from .._atomic import write_text_atomic
+from ..atomic import write_text
 from ..errors import InputError
 from ..params import SystemParams
 from ._tree import (
@@ -79,4 +79,4 @@ def export_model(params: SystemParams, fmt: str, payload_mass: float = 0.0) -> s
 def write_model(path: str | Path, params: SystemParams, fmt: str,
                 payload_mass: float = 0.0) -> Path:
     """Write :func:`export_model` to ``path`` atomically (temp file beside, then rename)."""
-    return write_text_atomic(path, export_model(params, fmt, payload_mass))
+    return write_text(path, export_model(params, fmt, payload_mass), what="-o")

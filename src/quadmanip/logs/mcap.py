@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from .._atomic import atomic_path
+from ..atomic import atomic_path
 from ..errors import InputError
 from ..export import export_urdf
 from ..export._tree import BODY, END_EFFECTOR, LINK0, LINK1, LINK2

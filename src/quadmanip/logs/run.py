@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..errors import InputError
-from ..params import SystemParams, load_params, thesis
+from ..params import SystemParams, load_params, params_from_dict, thesis
 from ..sim.columns import CSV_COLUMNS, EE_NAMES
 from ..state import Q_NAMES
 
@@ -109,14 +109,18 @@ class RunLog:
         return int(np.clip(np.searchsorted(self.t, time, side="right") - 1, 0, self.n - 1))
 
 
-def _resolve_params(summary: Mapping[str, Any], params: SystemParams | str | Path | None
-                    ) -> tuple[SystemParams, str]:
+def _resolve_params(summary: Mapping[str, Any], params: SystemParams | str | Path | None,
+                    provenance: Mapping[str, Any] | None = None) -> tuple[SystemParams, str]:
     if isinstance(params, SystemParams):
         return params, params.name
     if params is not None:
         return load_params(params), str(params)
-    # A run folder does not record its parameters: a built-in scenario named in
-    # summary.json gives them; anything else falls back to the thesis set (say so).
+    # provenance.json (written by simulate) records the resolved parameters
+    if provenance and isinstance(provenance.get("params"), dict):
+        return params_from_dict(provenance["params"], origin="provenance.json"), \
+            "provenance.json"
+    # an older run folder: a built-in scenario named in summary.json gives them;
+    # anything else falls back to the thesis set (say so).
     name = summary.get("scenario")
     if isinstance(name, str):
         from ..sim import BUILTIN_SCENARIOS, load_scenario
@@ -177,8 +181,8 @@ def load_run(run_dir: str | Path, params: SystemParams | str | Path | None = Non
     run_dir : str or Path
         Folder with ``timeseries.csv`` (required) and ``summary.json`` (optional).
     params : SystemParams, name or TOML path, optional
-        Parameters of the run; default: those of the built-in scenario named in
-        ``summary.json``, else ``thesis``.
+        Parameters of the run; default: those recorded in ``provenance.json``, else those
+        of the built-in scenario named in ``summary.json``, else ``thesis``.
 
     Raises
     ------
@@ -199,7 +203,14 @@ def load_run(run_dir: str | Path, params: SystemParams | str | Path | None = Non
             summary = json.loads(sfile.read_text(encoding="utf-8"))
         except (json.JSONDecodeError, UnicodeDecodeError) as exc:
             raise InputError(f"{str(sfile)!r}: not JSON ({exc})") from None
-    p, src = _resolve_params(summary, params)
+    prov: dict[str, Any] | None = None
+    pfile = d / "provenance.json"
+    if pfile.is_file():
+        try:
+            prov = json.loads(pfile.read_text(encoding="utf-8"))
+        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+            raise InputError(f"{str(pfile)!r}: not JSON ({exc})") from None
+    p, src = _resolve_params(summary, params, prov)
     cols = read_timeseries_csv(csv)
     return RunLog(name=d.resolve().name, columns=cols, params=p, params_source=src,
                   events=_events(summary), summary=summary)

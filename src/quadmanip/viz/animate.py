@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._atomic import atomic_path
+from ..atomic import atomic_path
 from ..errors import InputError
 from ..export._tree import BODY, END_EFFECTOR, LINK1, LINK2
 from ..export.frames import frame_poses
