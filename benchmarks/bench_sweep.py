@@ -53,52 +53,23 @@ def quadmanip_rate(n: int, backend: str, workers: int) -> tuple[float, float, fl
     return out.vehicle_steps / wall, out.vehicle_steps / max(cpu, 1e-9), n / wall
 
 
-def mjcf(params) -> str:
-    """MJCF of the quadrotor with its 2-link arm (same masses, inertia, lengths)."""
-    b, a, g = params.body, params.arm, params.environment.g
-    d = b.d
-    rotors = "".join(f'<site name="r{j}" pos="{x} {y} 0"/>' for j, (x, y) in
-                     enumerate(((d, 0), (0, d), (-d, 0), (0, -d))))
-    motors = "".join(f'<motor site="r{j}" gear="0 0 1 0 0 {s * 0.01}"/>'
-                     for j, s in enumerate((1, -1, 1, -1)))
-    nc = 'contype="0" conaffinity="0"'
-    return f"""<mujoco model="quadmanip">
-  <option timestep="0.0018" integrator="RK4" gravity="0 0 {-g}"/>
-  <worldbody>
-    <body name="quad" pos="0 0 1">
-      <freejoint/>
-      <inertial pos="0 0 0" mass="{b.m}" diaginertia="{b.Ix} {b.Iy} {b.Iz}"/>
-      {rotors}
-      <geom type="capsule" fromto="0 0 0 0 0 {-a.L0}" size="0.005" mass="{a.m0}" {nc}/>
-      <body name="link1" pos="0 0 {-a.L0}">
-        <joint name="j1" type="hinge" axis="1 0 0"/>
-        <geom type="capsule" fromto="0 0 0 0 0 {-a.L1}" size="0.005" mass="{a.m1}" {nc}/>
-        <body name="link2" pos="0 0 {-a.L1}">
-          <joint name="j2" type="hinge" axis="0 1 0"/>
-          <geom type="capsule" fromto="0 0 0 0 0 {-a.L2}" size="0.005" mass="{a.m2}" {nc}/>
-        </body>
-      </body>
-    </body>
-  </worldbody>
-  <actuator>{motors}<motor joint="j1"/><motor joint="j2"/></actuator>
-</mujoco>"""
-
-
 def mujoco_rate(n: int, threads: int, nstep: int) -> float:
     """Vehicle-steps per wall second of ``mujoco.rollout`` (best of 3)."""
     import mujoco
     from mujoco import rollout
 
+    from quadmanip.export import export_mjcf
     from quadmanip.params import thesis
 
     p = thesis()
-    model = mujoco.MjModel.from_xml_string(mjcf(p))
+    # the exported model (docs/model-export.md): qacc equals forward_dynamics'
+    model = mujoco.MjModel.from_xml_string(export_mjcf(p))
     data = [mujoco.MjData(model) for _ in range(threads)]
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
     x0 = np.empty(mujoco.mj_stateSize(model, spec))
     mujoco.mj_getState(model, data[0], x0, spec)
-    hover = p.total_mass * p.environment.g / 4
-    ctrl = np.array([[[hover] * 4 + [0.0, 0.0]]])
+    # ctrl = [thrust, tau1, tau2, tau3, tau_j1, tau_j2]: hover thrust, arm hanging (qpos0)
+    ctrl = np.array([[[p.total_mass * p.environment.g, 0.0, 0.0, 0.0, 0.0, 0.0]]])
     state = np.empty((n, nstep, x0.size))
     best = np.inf
     with rollout.Rollout(nthread=threads) as r:
