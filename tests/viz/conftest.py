@@ -47,7 +47,6 @@ def synthetic_columns(n: int = N_SAMPLES, dt: float = DT) -> dict[str, np.ndarra
     for name in ("T", "tau1", "tau2", "tau3", "tau_j1", "tau_j2"):
         cols[name] = np.full(n, 11.7 if name == "T" else 0.0)
     cols["payload_mass"] = np.where(t >= 1.0, 0.15, 0.0)
-    assert tuple(cols) == tuple(c for c in CSV_COLUMNS if c in cols) or True
     return {c: cols[c] for c in CSV_COLUMNS}
 
 

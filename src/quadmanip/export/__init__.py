@@ -17,7 +17,6 @@ Coordinates and the Pinocchio mapping: :mod:`quadmanip.export.mjcf`,
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Literal
 
 from ..atomic import write_text
 from ..errors import InputError
@@ -56,7 +55,6 @@ __all__ = [
     "write_model",
 ]
 
-ModelFormat = Literal["urdf", "mjcf"]
 #: Formats of :func:`export_model`.
 FORMATS: tuple[str, ...] = ("urdf", "mjcf")
 

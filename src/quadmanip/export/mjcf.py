@@ -84,14 +84,12 @@ def _visual(body: ET.Element, link: Link, tree: ModelTree) -> None:
     elif link.name == BODY:
         ET.SubElement(body, "geom", name="body_box", type="box", size="0.05 0.05 0.02",
                       rgba="0.2 0.3 0.8 1")
-        d = max(abs(float(s.xyz[0])) + abs(float(s.xyz[1])) for s in tree.sites[:4])
         for s in tree.sites[:4]:
             ET.SubElement(body, "geom", name=f"{s.name}_arm", type="capsule", size="0.005",
                           fromto=f"0 0 0 {fmt_vec(s.xyz)}", rgba="0.3 0.3 0.3 1")
             ET.SubElement(body, "geom", name=f"{s.name}_disc", type="cylinder",
                           size=f"{fmt(tree.rotor_radius)} 0.002", pos=fmt_vec(s.xyz + [0, 0, 0.02]),
                           rgba="0.1 0.1 0.1 0.5")
-        del d
     elif link.name == PAYLOAD_BODY:
         ET.SubElement(body, "geom", name="payload_sphere", type="sphere", size="0.012",
                       rgba="0.1 0.7 0.2 1")

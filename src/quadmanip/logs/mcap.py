@@ -106,8 +106,7 @@ def _message_classes(m: Any, groups: list[tuple[str, tuple[str, ...]]]) -> dict[
             msg.field.add(name=col, number=k, type=d.FieldDescriptorProto.TYPE_DOUBLE,
                           label=d.FieldDescriptorProto.LABEL_OPTIONAL)
     pool = m["descriptor_pool"].DescriptorPool()
-    fd = pool.Add(fdp)
-    del fd
+    pool.Add(fdp)
     return {g: m["message_factory"].GetMessageClass(
         pool.FindMessageTypeByName(f"quadmanip.{_type_name(g)}")) for g, _ in groups}
 
