@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import time
 import urllib.error
 import urllib.request
 
@@ -57,6 +58,19 @@ def test_page_and_scene_over_http(viewer, run_dir):
         assert st["payload_visible"] == (logged["payload_mass"][k] > 0)
     # the state endpoint reports the same as the last seek
     assert json.loads(get(viewer.api_url + "/state"))["t"] == pytest.approx(1.95)
+
+
+def test_play_advances_time(viewer):
+    json.loads(get(f"{viewer.api_url}/seek?t=0"))
+    viewer.speed.value = 2.0
+    viewer.play.value = True  # what the browser's checkbox sets
+    deadline = time.monotonic() + 10.0
+    t = 0.0
+    while time.monotonic() < deadline and t == 0.0:
+        time.sleep(0.1)
+        t = json.loads(get(viewer.api_url + "/state"))["t"]
+    viewer.play.value = False
+    assert t > 0.0
 
 
 def test_api_errors(viewer):

@@ -110,7 +110,6 @@ class RunViewer:
         self.port = int(self.server.get_port())
         self._build_scene()
         self._build_gui()
-        self._playing = False
         self._stop = threading.Event()
         self._player = threading.Thread(target=self._play_loop, daemon=True)
         self._player.start()
@@ -182,10 +181,6 @@ class RunViewer:
         def _(_: Any) -> None:
             self._apply(run.index_at(float(self.slider.value)))
 
-        @self.play.on_update
-        def _(_: Any) -> None:
-            self._playing = bool(self.play.value)
-
         step = max(1, run.n // PLOT_POINTS)
         t = run.t[::step]
         groups = [("position [m]", ("X", "Y", "Z", "X_d", "Y_d", "Z_d")),
@@ -242,7 +237,7 @@ class RunViewer:
         while not self._stop.is_set():
             time.sleep(1 / 30)
             now = time.perf_counter()
-            if self._playing:
+            if self.play.value:
                 t = float(self.slider.value) + (now - last) * float(self.speed.value)
                 if t > float(self.run.t[-1]):
                     t = float(self.run.t[0])
