@@ -6,6 +6,8 @@ import json
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from quadmanip.cli import main
 from quadmanip.errors import InputError
@@ -153,10 +155,44 @@ def test_export_log_bad_input(case, run_dir, tmp_path, capsys):
     elif case == "format":
         fmt = "ulog"
     elif case == "unwritable":
-        target = str(tmp_path / "missing" / "f.mcap")
+        (tmp_path / "afile").write_text("not a folder")
+        target = str(tmp_path / "afile" / "f.mcap")
     else:
         src = str(tmp_path / "nope")
     rc = main(["export-log", src, "--format", fmt, "-o", target])
     err = capsys.readouterr().err.strip()
     assert rc == 2 and err.startswith("error:") and "\n" not in err, err
     assert not (tmp_path / "f.mcap").exists()
+
+
+@settings(max_examples=20, deadline=None)
+@given(n=st.integers(1, 50), ncols=st.integers(1, 5), with_run=st.booleans(),
+       seed=st.integers(0, 2**31))
+def test_parquet_round_trip_property(tmp_path_factory, n, ncols, with_run, seed):
+    rng = np.random.default_rng(seed)
+    cols = {f"c{i}": rng.normal(size=n) * 10.0 ** rng.integers(-300, 300) for i in range(ncols)}
+    run = rng.integers(0, 5, n) if with_run else None
+    out = tmp_path_factory.mktemp("pq") / "p.parquet"
+    ts = read_timeseries_parquet(write_timeseries_parquet(out, cols, run=run))
+    assert list(ts.columns) == list(cols)
+    for k, v in cols.items():
+        np.testing.assert_array_equal(ts.columns[k], v)  # bit-exact float64
+    if with_run:
+        np.testing.assert_array_equal(ts.run, run)
+    else:
+        assert ts.run is None
+
+
+def test_parameters_from_provenance(run_dir, tmp_path):
+    """A run folder's provenance.json (written by simulate) gives the parameters: the
+    transforms then follow its link lengths, not the thesis's."""
+    from quadmanip.atomic import provenance
+    from quadmanip.params import thesis, with_overrides
+
+    p = with_overrides(thesis(), {"arm.L1": 0.12, "arm.L2": 0.2})
+    (run_dir / "provenance.json").write_text(json.dumps(provenance(params=p)))
+    run = load_run(run_dir)
+    assert run.params == p and run.params_source == "provenance.json"
+    _, _, msgs, _, _ = read_mcap(write_mcap(tmp_path / "f.mcap", run).path)
+    tf = msgs["/tf/end_effector"][0][1]
+    assert tf.translation.x == pytest.approx(0.2)
