@@ -165,3 +165,40 @@ def test_nmea_decoder_rejects_bad_checksum_and_no_checksum():
     got = dec.feed(b"noise$GPGGA,1,2\r\n" + bad + good + b"$GPGG")
     assert len(got) == 1 and got[0].msgID == "GGA"
     assert dec.stats.checksum_errors == 1 and dec.pending == 5
+
+
+# ---------------------------------------------------------------- plants
+class FakeClock:
+    def __init__(self):
+        self.now = 100.0
+
+    def __call__(self):
+        return self.now
+
+
+def test_replay_plant_interpolates_and_holds():
+    from quadmanip.links.plant import PlantSource, ReplayPlant
+
+    t = np.linspace(0.0, 2.0, 21)
+    q = np.zeros((21, 8))
+    q[:, 0] = 3.0 * t  # X = 3 t
+    q[:, 5] = np.where(t < 1, 3.0, -3.0) + 0.1 * t  # yaw across the +-pi seam
+    v = np.zeros((21, 8))
+    v[:, 0] = 3.0
+    v[:, 2] = t**2  # Zd = t^2 -> v_dot[2] = 2 t
+    clk = FakeClock()
+    p = ReplayPlant(t, q, v, time_scale=2.0, clock=clk)
+    assert isinstance(p, PlantSource)
+    clk.now += 0.525  # 1.05 s of plant time
+    tr = p.truth()
+    assert tr.t == pytest.approx(1.05) and tr.q[0] == pytest.approx(3.15)
+    assert tr.v_dot[2] == pytest.approx(2.1, abs=0.02)
+    clk.now += 10.0
+    end = p.truth()
+    assert end.q[0] == pytest.approx(6.0) and p.t_end == 2.0
+    p.command_motors(1.0, np.array([1100, 1200, 1300, 1400]))
+    assert p.motor_log[-1][0] == 1.0 and p.motors_us.tolist() == [1100, 1200, 1300, 1400]
+    with pytest.raises(InputError, match="NaN"):
+        ReplayPlant(t, np.full((21, 8), np.nan), v)
+    with pytest.raises(InputError, match="increasing"):
+        ReplayPlant(t[::-1], q, v)

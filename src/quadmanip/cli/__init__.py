@@ -43,6 +43,9 @@ app.add_typer(size_app, name="size")
 from .export import export_model_cmd  # noqa: E402
 
 app.command("export-model")(export_model_cmd)
+from .devices import devices_cmd  # noqa: E402
+
+app.command("devices")(devices_cmd)
 # --- end of subcommand registrations ---
 
 err_console = Console(stderr=True, soft_wrap=True)  # one-line errors stay one line
