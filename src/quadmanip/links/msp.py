@@ -275,17 +275,21 @@ class MultiWiiUnits(BaseModel):
     gravity: float = Field(G0, gt=0, description="g used for the accelerometer scale [m/s^2]")
 
 
+#: The thesis board's units (built once: a pydantic record costs ~20 us to construct).
+DEFAULT_UNITS = MultiWiiUnits()
+
 _I16 = (-32768, 32767)
 
 
 def _ints(x: np.ndarray, scale: float, lo: int, hi: int) -> list[int]:
     """Round ``x / scale`` to integers, saturated at the wire type's range."""
-    return [int(min(max(round(float(v) / scale), lo), hi)) for v in x]
+    # on Python floats (tolist): rounding numpy scalars one by one cost 4x as much
+    return [min(max(round(v / scale), lo), hi) for v in x.tolist()]
 
 
 def _vec3(x, name: str) -> np.ndarray:
     a = np.asarray(x, dtype=np.float64)
-    if a.shape != (3,) or not np.all(np.isfinite(a)):
+    if a.shape != (3,) or not math.isfinite(a.sum()):
         raise InputError(f"{name}: {a!r}; expected 3 finite values")
     return a
 
@@ -333,7 +337,7 @@ class RawImu(MspMessage):
     mag_b: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
     def to_payload(self, units: MultiWiiUnits | None = None) -> bytes:
-        u = units or MultiWiiUnits()
+        u = units or DEFAULT_UNITS
         raw = (_ints(_vec3(self.accel_b, "accel_b"), u.gravity / u.acc_1g, *_I16)
                + _ints(_vec3(self.gyro_b, "gyro_b"), u.gyro_lsb, *_I16)
                + _ints(_vec3(self.mag_b, "mag_b"), u.mag_lsb, *_I16))
@@ -341,7 +345,7 @@ class RawImu(MspMessage):
 
     @classmethod
     def from_payload(cls, payload: bytes, units: MultiWiiUnits | None = None) -> RawImu:
-        u = units or MultiWiiUnits()
+        u = units or DEFAULT_UNITS
         _need(payload, (18,), "MSP_RAW_IMU")
         r = np.array(struct.unpack("<9h", payload), dtype=np.float64)
         return cls(r[0:3] * (u.gravity / u.acc_1g), r[3:6] * u.gyro_lsb, r[6:9] * u.mag_lsb)
