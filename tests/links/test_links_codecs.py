@@ -312,3 +312,13 @@ def test_every_decoder_survives_garbage(data, name):
         for f in got:  # re-encoding a returned frame reproduces a CRC-valid frame
             raw = telemetry.encode_frame(f.seq, f.type, f.payload)
             assert ck.crc16_ccitt(raw[2:-2]) == struct.unpack("<H", raw[-2:])[0]
+
+
+def test_registered_decoders_implement_the_protocol():
+    pytest.importorskip("pynmeagps")
+    from quadmanip.links import DECODERS, StreamDecoder
+
+    for name, cls in DECODERS.items():
+        dec = cls()
+        assert isinstance(dec, StreamDecoder), name
+        assert dec.feed(b"") == [] and dec.stats.bytes_in == 0

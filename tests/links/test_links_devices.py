@@ -201,3 +201,23 @@ def test_close_pulls_the_port(tilted_plant):
         for _ in range(5):
             port.read(1)
     port.close()
+
+
+def test_gps_outage_reports_no_fix(tilted_plant):
+    spec = GpsSpec(rate_hz=10.0)
+    with GpsDevice(tilted_plant, rng=np.random.default_rng(8), spec=spec) as dev, \
+            serial.Serial(dev.path, 9600, timeout=TIMEOUT) as port:
+        dev.outage(tilted_plant.now() + 60.0)
+        port.reset_input_buffer()
+        qualities, status = [], []
+        for _ in range(12):
+            try:
+                m = pynmeagps.NMEAReader.parse(port.readline(), validate=pynmeagps.VALCKSUM)
+            except pynmeagps.NMEAParseError:
+                continue
+            if m is not None and m.msgID == "GGA":
+                qualities.append(m.quality)
+            if m is not None and m.msgID == "RMC":
+                status.append(m.status)
+    # (a fix queued before the outage may still arrive first)
+    assert qualities and qualities[-1] == 0 and status and status[-1] == "V"
