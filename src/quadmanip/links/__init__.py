@@ -21,7 +21,7 @@ from ._framing import DecoderStats, StreamDecoder, wire_time
 from .line import DEFAULT_BAUD, THESIS_BAUD, Line, LineSpec
 from .msp import MspDecoder, MspFrame, MultiWiiUnits
 from .nmea import NmeaDecoder
-from .plant import PlantSource, PlantTruth, StaticPlant
+from .plant import PlantSource, PlantTruth, ReplayPlant, StaticPlant
 from .ssc32 import ServoBank, Ssc32Decoder
 from .telemetry import TelemetryDecoder
 
@@ -46,6 +46,7 @@ __all__ = [
     "NmeaDecoder",
     "PlantSource",
     "PlantTruth",
+    "ReplayPlant",
     "ServoBank",
     "Ssc32Decoder",
     "StaticPlant",

@@ -59,10 +59,12 @@ from .msp import (
     SENSOR_MAG,
     Altitude,
     Attitude,
+    Motors,
     MspDecoder,
     MspFrame,
     MultiWiiUnits,
     RawImu,
+    Rc,
     SetMotor,
     SetRawRc,
     Status,
@@ -249,17 +251,12 @@ class MultiWiiBoard(VirtualDevice):
         if cmd == MSP_STATUS:
             return Status(self.cycle_time, 0, SENSOR_ACC | SENSOR_BARO | SENSOR_MAG).to_payload()
         if cmd == MSP_MOTOR:
-            return struct_pulses(self.motors_us)
+            return Motors(self.motors_us).to_payload()
         if cmd == MSP_RC:
-            return struct_pulses(self.rc_us)
+            return Rc(self.rc_us).to_payload()
         if cmd == MSP_IDENT:  # version 2.3, type QUADX (3), MSP version 0, no capabilities
             return bytes((230, 3, 0, 0, 0, 0, 0))
         return None
-
-
-def struct_pulses(pulses: tuple[int, ...]) -> bytes:
-    """u16 little-endian pulses (MSP_MOTOR / MSP_RC payload)."""
-    return np.asarray(pulses, dtype="<u2").tobytes()
 
 
 class Ssc32Device(VirtualDevice):
