@@ -9,11 +9,10 @@ Prints, for N in ``--n`` (default 1 10 100; issue 10 asks for 1000 too):
   (chunking, Parquet chunks, the workers' start and their warm numba caches), and the
   CPU seconds of this process and its children, so the parallel efficiency can be
   read per CPU second on a loaded machine;
-* ``mujoco.rollout`` (MuJoCo's multithreaded batch): a free-flying body with the
-  quadrotor's mass and inertia, the arm's two hinge joints and links (masses and
-  lengths of the parameter set), four rotor thrust motors at the arm's ends and the
-  two joint motors, RK4 at the same 1.8 ms step, ``--workers`` threads, a constant
-  hover control.  It is open loop (no controller, no trajectory, no logging, no
+* ``mujoco.rollout`` (MuJoCo's multithreaded batch) on the project's MJCF of the
+  same system (:func:`quadmanip.export.export_mjcf`, checked against
+  ``forward_dynamics``), RK4 at the same 1.8 ms step, ``--workers`` threads, a
+  constant hover thrust.  It is open loop (no controller, no trajectory, no logging, no
   summaries): quadmanip's step does more work, so the ratio favours MuJoCo.
 * RotorPy's batched vehicle (``rotorpy.vehicles.batched_multirotor``) when the
   installed RotorPy has it; it is said when it does not.
@@ -53,52 +52,27 @@ def quadmanip_rate(n: int, backend: str, workers: int) -> tuple[float, float, fl
     return out.vehicle_steps / wall, out.vehicle_steps / max(cpu, 1e-9), n / wall
 
 
-def mjcf(params) -> str:
-    """MJCF of the quadrotor with its 2-link arm (same masses, inertia, lengths)."""
-    b, a, g = params.body, params.arm, params.environment.g
-    d = b.d
-    rotors = "".join(f'<site name="r{j}" pos="{x} {y} 0"/>' for j, (x, y) in
-                     enumerate(((d, 0), (0, d), (-d, 0), (0, -d))))
-    motors = "".join(f'<motor site="r{j}" gear="0 0 1 0 0 {s * 0.01}"/>'
-                     for j, s in enumerate((1, -1, 1, -1)))
-    nc = 'contype="0" conaffinity="0"'
-    return f"""<mujoco model="quadmanip">
-  <option timestep="0.0018" integrator="RK4" gravity="0 0 {-g}"/>
-  <worldbody>
-    <body name="quad" pos="0 0 1">
-      <freejoint/>
-      <inertial pos="0 0 0" mass="{b.m}" diaginertia="{b.Ix} {b.Iy} {b.Iz}"/>
-      {rotors}
-      <geom type="capsule" fromto="0 0 0 0 0 {-a.L0}" size="0.005" mass="{a.m0}" {nc}/>
-      <body name="link1" pos="0 0 {-a.L0}">
-        <joint name="j1" type="hinge" axis="1 0 0"/>
-        <geom type="capsule" fromto="0 0 0 0 0 {-a.L1}" size="0.005" mass="{a.m1}" {nc}/>
-        <body name="link2" pos="0 0 {-a.L1}">
-          <joint name="j2" type="hinge" axis="0 1 0"/>
-          <geom type="capsule" fromto="0 0 0 0 0 {-a.L2}" size="0.005" mass="{a.m2}" {nc}/>
-        </body>
-      </body>
-    </body>
-  </worldbody>
-  <actuator>{motors}<motor joint="j1"/><motor joint="j2"/></actuator>
-</mujoco>"""
-
-
 def mujoco_rate(n: int, threads: int, nstep: int) -> float:
     """Vehicle-steps per wall second of ``mujoco.rollout`` (best of 3)."""
     import mujoco
     from mujoco import rollout
 
+    from quadmanip.export import export_mjcf
     from quadmanip.params import thesis
 
     p = thesis()
-    model = mujoco.MjModel.from_xml_string(mjcf(p))
+    model = mujoco.MjModel.from_xml_string(export_mjcf(p))
+    model.opt.timestep = 1.8e-3
+    model.opt.integrator = mujoco.mjtIntegrator.mjINT_RK4
     data = [mujoco.MjData(model) for _ in range(threads)]
+    data[0].qpos[2] = 1.0
+    data[0].qpos[7:9] = (np.pi / 2, 0.0)  # hover, arm hanging (joint angle = DH angle)
+    mujoco.mj_forward(model, data[0])
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
     x0 = np.empty(mujoco.mj_stateSize(model, spec))
     mujoco.mj_getState(model, data[0], x0, spec)
-    hover = p.total_mass * p.environment.g / 4
-    ctrl = np.array([[[hover] * 4 + [0.0, 0.0]]])
+    ctrl = np.zeros((1, 1, model.nu))
+    ctrl[0, 0, 0] = p.total_mass * p.environment.g  # thrust [N]; torques 0
     state = np.empty((n, nstep, x0.size))
     best = np.inf
     with rollout.Rollout(nthread=threads) as r:

@@ -87,7 +87,7 @@ def test_interrupted_sweep_resumes(runs, reference, tmp_path):
     assert out.n_resumed == 4  # the sweep's own chunk size is kept
     df = pd.read_parquet(tmp_path / "runs.parquet")
     pd.testing.assert_frame_equal(_comparable(df), _comparable(reference), check_exact=True)
-    assert not list(tmp_path.rglob("*.tmp*"))
+    assert not list(tmp_path.rglob("*.part*"))  # no temporary file left
 
 
 def test_a_diverged_run_is_recorded_and_the_sweep_goes_on(tmp_path):

@@ -11,6 +11,7 @@ from rich.console import Console
 from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
+from .._atomic import write_text_atomic
 from ..errors import InputError
 
 console = Console(soft_wrap=True)
@@ -134,7 +135,7 @@ def sweep_cmd(
 
     df = pd.read_parquet(res.runs_path)
     md = summary_markdown(df, keys, title=f"sweep {name}")
-    (out_dir / "summary.md").write_text(md + "\n")
+    write_text_atomic(out_dir / "summary.md", md + "\n")
     files = [res.runs_path, out_dir / "summary.md"]
     if not no_plots:
         files += plot_runs(df, keys, out_dir)

@@ -17,6 +17,8 @@ from typing import Any
 
 import numpy as np
 
+from .._atomic import atomic_path
+
 __all__ = ["HOLD_POS", "HOLD_ROT", "plot_runs", "summary_markdown"]
 
 HOLD_POS = "worst_hold.ee_position_error_max"
@@ -88,7 +90,8 @@ def plot_runs(df: Any, keys: Sequence[str], out_dir: str | Path) -> list[Path]:
         ax.legend()
         fig.tight_layout()
         path = out / f"hold_error_vs_{_slug(key)}.png"
-        fig.savefig(path, dpi=110)
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=110)
         plt.close(fig)
         written.append(path)
     if df["cell"].nunique() > 1:
@@ -100,7 +103,8 @@ def plot_runs(df: Any, keys: Sequence[str], out_dir: str | Path) -> list[Path]:
         ax.set_ylim(0, 1.05)
         fig.tight_layout()
         path = out / "success_rate.png"
-        fig.savefig(path, dpi=110)
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=110)
         plt.close(fig)
         written.append(path)
     return written

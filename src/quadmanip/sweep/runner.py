@@ -25,13 +25,13 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from .._atomic import atomic_path, write_text_atomic
 from ..errors import InputError
 from .backends import BackendOptions, Chunk, make_backend
 from .spec import Run, runs_digest
@@ -101,9 +101,8 @@ class SweepOutcome:
 
 
 def _atomic_parquet(df: Any, path: Path) -> None:
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    df.to_parquet(tmp, index=False, engine="pyarrow")
-    os.replace(tmp, path)
+    with atomic_path(path) as tmp:
+        df.to_parquet(tmp, index=False, engine="pyarrow")
 
 
 def _cell_value(v: Any) -> Any:
@@ -178,9 +177,7 @@ def run_sweep(runs: Sequence[Run], out_dir: str | Path, *, backend: str = "inpro
     todo = [c for c in chunks if c[0] not in done]
     be = make_backend(backend, BackendOptions(workers=workers, scheduler=scheduler))
     chunk_dir.mkdir(parents=True, exist_ok=True)
-    tmp = mpath.with_name(f".{_MANIFEST}.tmp-{os.getpid()}")
-    tmp.write_text(json.dumps(manifest, indent=2) + "\n")
-    os.replace(tmp, mpath)
+    write_text_atomic(mpath, json.dumps(manifest, indent=2) + "\n")
     by_index = {r.index: r for r in runs}
     n_done = sum(len(c[1]) for c in chunks if c[0] in done)
     n_resumed = n_done

@@ -37,7 +37,6 @@ import hashlib
 import itertools
 import json
 import math
-import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from importlib import resources
@@ -46,9 +45,16 @@ from typing import Any
 
 import numpy as np
 
+from .._validate import parse_toml, read_text
 from ..errors import InputError
 from ..sim import prepare
-from ..sim.scenario import BUILTIN_SCENARIOS, Scenario, ScenarioError, _validate
+from ..sim.scenario import (
+    BUILTIN_SCENARIOS,
+    Scenario,
+    ScenarioError,
+    _resolve_params_file,
+    _validate,
+)
 
 __all__ = ["DISTRIBUTIONS", "PARAM_SECTIONS", "Run", "SweepError", "SweepSpec",
            "apply_values", "load_base", "load_sweep", "mission_runs", "runs_digest",
@@ -338,22 +344,19 @@ def _check_value(base: Scenario, key: str, value: Any, what: str) -> None:
 
 
 def _read(source: str | Path) -> tuple[dict[str, Any], str]:
+    """The TOML mapping of a scenario file (read and parsed as :func:`load_scenario`
+    does, a relative ``[params] file`` resolved beside it) and its origin."""
     if isinstance(source, str) and source in BUILTIN_SCENARIOS:
         text = resources.files("quadmanip").joinpath("data", "scenarios",
                                                     f"{source}.toml").read_text("utf-8")
-        origin = f"built-in {source!r}"
-    else:
-        path = Path(source)
-        if not path.is_file():
-            raise SweepError(f"scenario {str(source)!r}: no such file, and not a built-in "
-                             f"scenario (allowed: {', '.join(BUILTIN_SCENARIOS)})")
-        text = path.read_text("utf-8")
-        origin = str(path)
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        raise SweepError(f"{origin}: TOML syntax error: {err}") from None
-    return data, origin
+        return parse_toml(text, f"built-in {source!r}"), f"built-in {source!r}"
+    path = Path(source)
+    if not path.is_file():
+        raise SweepError(f"scenario {str(source)!r}: no such file, and not a built-in "
+                         f"scenario (allowed: {', '.join(BUILTIN_SCENARIOS)})")
+    data = parse_toml(read_text(path, what="scenario"), str(path))
+    _resolve_params_file(data, path.parent)
+    return data, str(path)
 
 
 def load_sweep(source: str | Path, n: int | None = None, seed: int | None = None
