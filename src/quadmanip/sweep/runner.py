@@ -72,8 +72,10 @@ def _row(index: int, sc_data: dict[str, Any]) -> dict[str, Any]:
     except Exception as exc:  # noqa: BLE001 - a run's failure is recorded, the sweep goes on
         return {"run": index, "status": "error",
                 "message": " ".join(f"{type(exc).__name__}: {exc}".split())}
+    # from the simulated time, not the log's rows (a decimated log has fewer)
+    steps = int(round(float(s.get("sim_time_s", 0.0)) / sc.sim.step))
     row: dict[str, Any] = {"run": index, "status": res.status, "message": res.message,
-                           "vehicle_steps": int(res.log.shape[0] * sc.sim.substeps)}
+                           "vehicle_steps": steps}
     row.update({k: v for k, v in flatten(s).items() if k not in ("status", "message")})
     for what in ("position", "orientation"):
         vals = [h[f"ee_{what}_error_max"] for h in s.get("holds", [])]
