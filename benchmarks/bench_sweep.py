@@ -5,10 +5,10 @@ Prints, for N in ``--n`` (default 1 10 100; issue 10 asks for 1000 too):
 
 * quadmanip, random missions (``quadmanip.sim.missions`` defaults, seed 0, fbl):
   ``inprocess`` (a loop over ``simulate()`` in this process), ``pool`` and ``dask``
-  (LocalCluster), each with ``--workers`` processes; the whole sweep is timed
-  (chunking, Parquet chunks, the workers' start and their warm numba caches), and the
-  CPU seconds of this process and its children, so the parallel efficiency can be
-  read per CPU second on a loaded machine;
+  (LocalCluster), each with ``--workers`` processes, started and warmed before the
+  clock starts (as mujoco.rollout's thread pool); per wall second and per CPU second
+  of the workers (``time.process_time`` around each chunk), so the parallel
+  efficiency can be read on a loaded machine;
 * ``mujoco.rollout`` (MuJoCo's multithreaded batch) on the project's MJCF of the
   same system (:func:`quadmanip.export.export_mjcf`, checked against
   ``forward_dynamics``), RK4 at the same 1.8 ms step, ``--workers`` threads, a
@@ -25,31 +25,44 @@ asserted anywhere.
 from __future__ import annotations
 
 import argparse
-import os
-import tempfile
 import time
 
 import numpy as np
 
 
-def _cpu() -> float:
-    t = os.times()
-    return t.user + t.system + t.children_user + t.children_system
+def timed_rows(runs):
+    """The sweep's chunk function, with the CPU seconds the worker spent on it."""
+    from quadmanip.sweep.runner import run_rows
+
+    c0 = time.process_time()
+    rows = run_rows(runs)
+    return rows, time.process_time() - c0
 
 
 def quadmanip_rate(n: int, backend: str, workers: int) -> tuple[float, float, float]:
-    """(vehicle-steps per wall second, per CPU second, runs per second)."""
-    from quadmanip.sweep import mission_runs, run_sweep
+    """(vehicle-steps per wall second, per CPU second, runs per second) of N random
+    missions on a started, warm backend (its start and warm-up are not timed, as
+    mujoco.rollout's thread pool is not)."""
+    from quadmanip.sweep import mission_runs
+    from quadmanip.sweep.backends import BackendOptions, make_backend
 
     runs = mission_runs(n, seed=0)
-    with tempfile.TemporaryDirectory() as tmp:
-        c0, t0 = _cpu(), time.perf_counter()
-        out = run_sweep(runs, tmp, backend=backend, workers=workers,
-                        chunk_size=max(1, min(8, n // (2 * workers) or 1)))
-        wall, cpu = time.perf_counter() - t0, _cpu() - c0
-    # children's CPU is only counted once they are reaped (pool, not Dask): per CPU s
-    # is then a lower bound of the time spent for Dask
-    return out.vehicle_steps / wall, out.vehicle_steps / max(cpu, 1e-9), n / wall
+    size = max(1, min(8, n // (2 * workers)))
+    chunks = [(c, [(r.index, r.scenario.model_dump()) for r in runs[lo:lo + size]])
+              for c, lo in enumerate(range(0, n, size))]
+    be = make_backend(backend, BackendOptions(workers=workers))
+    try:
+        warm = mission_runs(1, seed=99)[0].scenario.model_dump()
+        list(be.map(timed_rows, [(-1 - w, [(0, warm)]) for w in range(workers)]))
+        t0 = time.perf_counter()
+        steps, cpu = 0, 0.0
+        for _, (rows, c) in be.map(timed_rows, chunks):
+            steps += sum(r["vehicle_steps"] for r in rows)
+            cpu += c
+        wall = time.perf_counter() - t0
+    finally:
+        be.close()
+    return steps / wall, steps / max(cpu, 1e-9), n / wall
 
 
 def mujoco_rate(n: int, threads: int, nstep: int) -> float:
