@@ -103,16 +103,20 @@ def test_knobs_are_honoured(seed, v, tmin, n_pl, theta):
 
 
 def test_move_time_is_tight():
-    """At the speed bound (not the 4 s floor) the peak hits the bound within the margin."""
-    (sc,) = random_missions(1, seed=3)
-    kn = KN
-    q = [np.asarray(s.q) for s in [sc.initial]]
-    ik = [solve_ik(P, tg.position, tg.orientation).q for tg in sc.target]
-    tg = sc.target[0]
-    T = tg.t_arrive - tg.t_start
-    if T > kn.min_move_time + 1e-9:
-        v_veh, v_ee = peak_speeds(P, q[0], ik[0], T)
-        assert max(v_veh, v_ee) == pytest.approx(kn.peak_speed[1], rel=6e-3)
+    """Where the speed bound (not the 4 s floor) sets a move's time, the peak reaches the
+    bound within the grid margin: the moves are not needlessly slow."""
+    checked = 0
+    for sc in random_missions(5, seed=3):
+        q_prev = np.asarray(sc.initial.q, dtype=float)
+        for tg in sc.target:
+            q = solve_ik(P, tg.position, tg.orientation, psi=float(q_prev[5])).q
+            T = tg.t_arrive - tg.t_start
+            if T > KN.min_move_time + 1e-9:
+                assert max(peak_speeds(P, q_prev, q, T)) == pytest.approx(
+                    KN.peak_speed[1], rel=6e-3)
+                checked += 1
+            q_prev = q
+    assert checked >= 3
 
 
 def test_mission_does_not_depend_on_n_and_seeds_differ():

@@ -62,8 +62,10 @@ def test_grid_random_seeds_order_and_keys():
 
 
 def test_vector_entries_gains_and_n_override():
-    spec = _spec({"grid": {"initial.q.2": [0.0, 0.2], "gains.fbl.tilt_max": [0.5]}})
+    spec = _spec({"grid": {"initial.q.2": [0.0, 0.2], "gains.fbl.tilt_max": [0.5],
+                           "params.overrides.arm.b2": [0.003]}})
     runs = spec.runs(check=False)
+    assert runs[0].scenario.params.overrides == {"arm.b2": 0.003}
     assert [r.scenario.initial.q[2] for r in runs] == [0.0, 0.2]
     assert runs[0].scenario.gains == {"fbl": {"tilt_max": 0.5}}
     spec = _spec({"n": 5, "random": {"payload.0.mass": {"uniform": [0.05, 0.25]}}})

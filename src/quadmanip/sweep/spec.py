@@ -112,11 +112,14 @@ def _set(data: dict[str, Any], key: str, value: Any) -> None:
     if parts[0] in PARAM_SECTIONS:
         data["params"]["overrides"][key] = value
         return
+    if parts[:2] == ["params", "overrides"] and len(parts) > 2:  # the long form
+        data["params"]["overrides"][".".join(parts[2:])] = value
+        return
     node: Any = data
     for i, part in enumerate(parts):
         last = i == len(parts) - 1
         where = ".".join(parts[:i]) or "(top level)"
-        free = i >= 1 and parts[0] in _FREE or parts[:2] == ["params", "overrides"]
+        free = i >= 1 and parts[0] in _FREE
         if isinstance(node, list):
             if not (part.isdigit() and int(part) < len(node)):
                 raise SweepError(f"sweep key {key!r}: {where} has {len(node)} entries, "
