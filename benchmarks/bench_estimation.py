@@ -1,15 +1,19 @@
-"""Attitude benchmark on real recordings: the DCM filter against ahrs and imufusion.
+"""Attitude benchmark on real recordings: quadmanip's DCM beside VQF, ahrs and imufusion.
 
-Data: trials 02 (slow rotation) and 07 (fast rotation) of BROAD,
-D. Laidig, M. Caruso, A. Cereatti, T. Seel, "BROAD - A Benchmark for Robust
-Inertial Orientation Estimation", Data 6(7):72, 2021, doi:10.3390/data6070072
-(CC BY 4.0), in ``<repo>/../shared/data/imu/broad``.  Metric: BROAD's total,
-heading and inclination RMSE [deg] over the ``movement`` samples of
-``q_est * q_ref^-1`` (no heading offset removed: the reference is ENU aligned
-with magnetic north).
+Data: every trial in ``<repo>/../shared/data/imu/broad`` (or
+``$QUADMANIP_SHARED/data/imu/broad``) of BROAD, D. Laidig, M. Caruso, A. Cereatti,
+T. Seel, "BROAD - A Benchmark for Robust Inertial Orientation Estimation", Data
+6(7):72, 2021, doi:10.3390/data6070072 (CC BY 4.0).  Metric: BROAD's total, heading
+and inclination RMSE [deg] over the ``movement`` samples of ``q_est * q_ref^-1`` (no
+heading offset removed: the reference is ENU aligned with magnetic north), per trial
+and averaged per group (undisturbed / disturbed, from the trial's name).
 
-Anchors, each run at a fixed, stated setting and converted to body -> ENU:
+Filters, each at a fixed, stated setting and converted to body -> ENU:
 
+* quadmanip DCM, ``robust`` preset (default) and ``thesis`` preset (the old defaults);
+* ``vqf`` (D. Laidig, T. Seel, "VQF: Highly accurate IMU orientation estimation with
+  bias estimation and magnetic disturbance rejection", Information Fusion 91, 2023)
+  9D and 6D, default parameters -- the anchor (the strongest peer);
 * ``ahrs`` Madgwick, beta 0.1 (``updateMARG``; its magnetic reference is
   (b_x, 0, b_z), i.e. North-West-Up: ``q_ENU = Rz(+90 deg) * q_NWU``);
 * ``ahrs`` Mahony, Kp 0.74, Ki 0.0012 (BROAD's best common setting for Mahony;
@@ -19,22 +23,29 @@ Anchors, each run at a fixed, stated setting and converted to body -> ENU:
   silently ignored (it stays NWU); the convention is set as an attribute and
   checked.
 
-Madgwick and Mahony start from the same accelerometer/magnetometer alignment
-as the DCM filter; imufusion uses its own start-up.  Speed: the DCM filter runs
-a recording in one compiled loop (``dcm_run``); imufusion is called once per
-sample from Python (its only interface), so the ratio compares per-update cost
-as each is meant to be used.  Run: ``python benchmarks/bench_estimation.py``.
+Madgwick and Mahony start from the same accelerometer/magnetometer alignment as the
+DCM filter; VQF and imufusion use their own start-up.
+
+Cost per sample, like with like: (a) compiled, over a whole recording in one call:
+``dcm_run`` against ``vqf.offlineVQF`` (C++); (b) called sample by sample from Python,
+each returning the quaternion: ``AttitudeFilter.update`` against ``VQF.update`` +
+``getQuat9D`` and imufusion's ``update`` + ``quaternion``, in the same loop over the
+same rows (the loop and the row indexing, timed alone, are printed too).
+
+Run: ``python benchmarks/bench_estimation.py`` (``--no-ahrs`` skips the two slow
+pure-Python anchors, ~4 s per trial each).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import time
 from pathlib import Path
 
 import numpy as np
 
-from quadmanip.estimation import broad_rmse, estimate_attitude, quat_multiply
+from quadmanip.estimation import AttitudeFilter, broad_rmse, estimate_attitude, quat_multiply
 from quadmanip.estimation.dcm import (
     DcmGains,
     dcm_align,
@@ -44,8 +55,9 @@ from quadmanip.estimation.dcm import (
 )
 from quadmanip.estimation.io import read_recording
 
-DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "imu"
-TRIALS = ("02_undisturbed_slow_rotation_B", "07_undisturbed_fast_rotation_B")
+SHARED = Path(os.environ.get("QUADMANIP_SHARED",
+                             Path(__file__).resolve().parents[1] / ".." / "shared"))
+DATA = SHARED / "data" / "imu"
 Q_NWU_TO_ENU = np.array([np.sqrt(0.5), 0.0, 0.0, np.sqrt(0.5)])  # Rz(+90 deg)
 
 
@@ -113,24 +125,28 @@ def run_fusion(rec) -> tuple[np.ndarray, float]:
     return out, (time.perf_counter() - t0) / rec.t.size
 
 
-def time_fusion_update(rec, repeats: int = 3) -> float:
-    """Best per-update time of imufusion's ``update`` alone (no quaternion read-back)."""
-    fs = 1.0 / float(np.median(np.diff(rec.t)))
-    gyro = np.degrees(rec.gyro)
-    acc = rec.accel / 9.80665
-    mag = rec.mag
+def run_vqf(rec) -> tuple[np.ndarray, np.ndarray]:
+    """VQF 9D and 6D quaternions (default parameters; offline = the online filter's output)."""
+    from vqf import offlineVQF
+
+    out = offlineVQF(np.ascontiguousarray(rec.gyro), np.ascontiguousarray(rec.accel),
+                     np.ascontiguousarray(rec.mag), float(rec.t[1] - rec.t[0]), {})
+    return out["quat9D"], out["quat6D"]
+
+
+def _best(fn, n: int, repeats: int) -> float:
     best = np.inf
     for _ in range(repeats):
-        ahrs = fusion_ahrs(fs)
         t0 = time.perf_counter()
-        for k in range(rec.t.size):
-            ahrs.update(gyro[k], acc[k], mag[k])
-        best = min(best, (time.perf_counter() - t0) / rec.t.size)
+        fn()
+        best = min(best, (time.perf_counter() - t0) / n)
     return best
 
 
-def time_dcm_update(rec, repeats: int = 5) -> float:
-    """Best per-update time of the DCM kernel run over the recording."""
+def cost_compiled(rec, repeats: int = 5) -> dict[str, float]:
+    """Seconds per sample over a whole recording in one compiled call."""
+    from vqf import offlineVQF
+
     n = rec.t.size
     dt = np.empty(n)
     dt[0] = 0.0
@@ -139,13 +155,51 @@ def time_dcm_update(rec, repeats: int = 5) -> float:
     use = np.ones(n, dtype=np.bool_)
     q = np.empty((n, 4))
     om = np.empty((n, 3))
-    best = np.inf
-    for _ in range(repeats + 1):  # the first call may compile
-        s = new_state()
-        t0 = time.perf_counter()
-        dcm_run(s, g, dt, rec.gyro, rec.accel, rec.mag, use, q, om)
-        best = min(best, (time.perf_counter() - t0) / n)
-    return best
+    gy, ac, mg = (np.ascontiguousarray(x) for x in (rec.gyro, rec.accel, rec.mag))
+    dcm_run(new_state(), g, dt, gy, ac, mg, use, q, om)  # compile / load the cache
+    ts = float(rec.t[1] - rec.t[0])
+    return {"dcm_run": _best(lambda: dcm_run(new_state(), g, dt, gy, ac, mg, use, q, om), n,
+                             repeats),
+            "vqf.offlineVQF": _best(lambda: offlineVQF(gy, ac, mg, ts, {}), n, repeats)}
+
+
+def cost_python(rec, n: int = 20000, repeats: int = 3) -> dict[str, float]:
+    """Seconds per sample, called sample by sample from Python (quaternion returned)."""
+    import vqf
+
+    n = min(n, rec.t.size)
+    gy, ac, mg = (np.ascontiguousarray(x[:n]) for x in (rec.gyro, rec.accel, rec.mag))
+    ts = float(rec.t[1] - rec.t[0])
+    f = AttitudeFilter()
+    f.update(gy[0], ac[0], mg[0], 0.0)
+
+    def ours():
+        for k in range(n):
+            f.update(gy[k], ac[k], mg[k], ts)
+
+    v = vqf.VQF(ts)
+
+    def theirs():
+        for k in range(n):
+            v.update(gy[k], ac[k], mg[k])
+            v.getQuat9D()
+
+    fu = fusion_ahrs(1.0 / ts)
+    gd, ag = np.degrees(gy), ac / 9.80665
+
+    def fusion():
+        for k in range(n):
+            fu.update(gd[k], ag[k], mg[k])
+            fu.quaternion  # noqa: B018 (the read-back is part of the cost)
+
+    def loop():
+        for k in range(n):
+            gy[k], ac[k], mg[k]  # noqa: B018
+
+    return {"AttitudeFilter.update": _best(ours, n, repeats),
+            "VQF.update+getQuat9D": _best(theirs, n, repeats),
+            "imufusion update+quaternion": _best(fusion, n, repeats),
+            "loop and row indexing alone": _best(loop, n, repeats)}
 
 
 def fmt(r: dict[str, float]) -> str:
@@ -157,37 +211,59 @@ def main() -> int:
     parser.add_argument("--no-ahrs", action="store_true", help="skip the slow ahrs anchors")
     args = parser.parse_args()
     broad = DATA / "broad"
-    if not broad.is_dir():
+    trials = sorted(p.stem for p in broad.glob("*.hdf5")) if broad.is_dir() else []
+    if not trials:
         print(f"BROAD data not found at {broad.resolve()}")
         return 1
     print("BROAD (Laidig et al., Data 6(7):72, 2021, CC BY 4.0): RMSE [deg] over 'movement'")
-    print(f"{'trial':<32} {'filter':<24} {'total':>7} {'heading':>8} {'incl':>8}")
-    ratios = []
-    for name in TRIALS:
+    print(f"{'trial':<34} {'filter':<26} {'total':>7} {'heading':>8} {'incl':>8}")
+    table: dict[str, dict[str, dict[str, float]]] = {}
+    for name in trials:
         rec = read_recording(broad / f"{name}.hdf5", "broad")
         ref, mv = rec.reference["opt_quat"], rec.reference["movement"]
-        rows = [("DCM (this project)", estimate_attitude(rec.t, rec.gyro, rec.accel, rec.mag)),
-                ("DCM, first-order update",
-                 estimate_attitude(rec.t, rec.gyro, rec.accel, rec.mag, first_order=True))]
+        q9, q6 = run_vqf(rec)
+        rows = [("quadmanip robust", estimate_attitude(rec.t, rec.gyro, rec.accel, rec.mag)),
+                ("quadmanip thesis", estimate_attitude(rec.t, rec.gyro, rec.accel, rec.mag,
+                                                       preset="thesis")),
+                ("VQF 9D", q9), ("VQF 6D", q6)]
         if not args.no_ahrs:
             rows.append(("ahrs Madgwick b=0.1", run_madgwick(rec)))
             rows.append(("ahrs Mahony 0.74/0.0012", run_mahony(rec)))
-        qf, _ = run_fusion(rec)
-        rows.append(("imufusion gain 0.5", qf))
-        results = {label: broad_rmse(q, ref, mv) for label, q in rows}
-        for label, r in results.items():
-            print(f"{name:<32} {label:<24} {fmt(r)}")
-        anchors = {k: v["total"] for k, v in results.items() if not k.startswith("DCM")}
-        best = min(anchors, key=anchors.get)
-        dcm = results["DCM (this project)"]["total"]
-        verdict = "OK" if dcm <= anchors[best] else "WORSE"
-        print(f"{name:<32} DCM {dcm:.3f} vs best anchor {best} {anchors[best]:.3f}: {verdict}")
-        t_dcm = time_dcm_update(rec)
-        t_fus = time_fusion_update(rec)
-        ratios.append(t_dcm / t_fus)
-        print(f"{name:<32} speed: DCM {t_dcm * 1e9:.0f} ns/update, imufusion "
-              f"{t_fus * 1e9:.0f} ns/update, ratio DCM/imufusion = {t_dcm / t_fus:.3f}")
-    print(f"speed ratio DCM/imufusion (worst trial): {max(ratios):.3f} (<= 1 required)")
+        rows.append(("imufusion gain 0.5", run_fusion(rec)[0]))
+        table[name] = {label: broad_rmse(q, ref, mv) for label, q in rows}
+        for label, r in table[name].items():
+            print(f"{name:<34} {label:<26} {fmt(r)}")
+        ours, anchor = table[name]["quadmanip robust"]["total"], table[name]["VQF 9D"]["total"]
+        print(f"{name:<34} robust / VQF 9D = {ours / anchor:.3f} "
+              f"({'OK' if ours <= anchor + 0.5 else 'WORSE'}: VQF + 0.5 deg allowed)")
+    labels = list(next(iter(table.values())))
+    print(f"\n{'group':<16} {'filter':<26} {'total':>7} {'heading':>8} {'incl':>8}  (means)")
+    groups = {"undisturbed": [t for t in trials if "_undisturbed_" in t],
+              "disturbed": [t for t in trials if "_disturbed_" in t], "all": trials}
+    for gname, members in groups.items():
+        if not members:
+            continue
+        for label in labels:
+            m = {k: float(np.mean([table[t][label][k] for t in members]))
+                 for k in ("total", "heading", "inclination")}
+            print(f"{gname + f' ({len(members)})':<16} {label:<26} {fmt(m)}")
+        worst = max(table[t]["quadmanip robust"]["total"] - table[t]["VQF 9D"]["total"]
+                    for t in members)
+        ratio = (np.mean([table[t]["quadmanip robust"]["total"] for t in members])
+                 / np.mean([table[t]["VQF 9D"]["total"] for t in members]))
+        print(f"{gname:<16} robust / VQF 9D mean ratio {ratio:.3f}; worst trial "
+              f"robust - VQF 9D = {worst:+.3f} deg")
+
+    rec = read_recording(broad / f"{trials[0]}.hdf5", "broad")
+    print(f"\ncost per sample ({trials[0]}, {rec.t.size} samples)")
+    c = cost_compiled(rec)
+    print(f"  compiled, whole recording: dcm_run {c['dcm_run'] * 1e9:.0f} ns, vqf.offlineVQF "
+          f"{c['vqf.offlineVQF'] * 1e9:.0f} ns, ratio {c['dcm_run'] / c['vqf.offlineVQF']:.3f}")
+    p = cost_python(rec)
+    ref = p["VQF.update+getQuat9D"]
+    for label, v in p.items():
+        print(f"  from Python, per sample: {label:<30} {v * 1e6:6.3f} us  "
+              f"(/ VQF {v / ref:.3f})")
 
     example = DATA / "fusion_example" / "sensor_data.csv"
     if example.is_file():

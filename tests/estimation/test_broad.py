@@ -1,12 +1,15 @@
-"""Accuracy on real recordings: BROAD trials 02 and 07 (optical ground truth).
+"""Accuracy on real recordings: BROAD (optical ground truth), VQF as the anchor.
 
 D. Laidig, M. Caruso, A. Cereatti, T. Seel, "BROAD - A Benchmark for Robust
 Inertial Orientation Estimation", Data 6(7):72, 2021, doi:10.3390/data6070072,
-CC BY 4.0.  The data live in ``<repo>/../shared/data/imu/broad``.
+CC BY 4.0.  A 25 s excerpt of trial 15 lives in ``tests/data`` (always run); the
+full shared trials in ``<repo>/../shared/data/imu/broad`` (or
+``$QUADMANIP_SHARED/data/imu/broad``) are run when present.
 """
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -15,21 +18,86 @@ import pytest
 from quadmanip.estimation import broad_rmse, estimate_attitude, quat_multiply
 from quadmanip.estimation.io import read_recording
 
-BROAD = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "imu" / "broad"
-pytestmark = pytest.mark.skipif(not BROAD.is_dir(),
-                                reason=f"BROAD data not found at {BROAD} (shared/ not beside "
-                                       "the checkout)")
+REPO = Path(__file__).resolve().parents[2]
+SHARED = Path(os.environ.get("QUADMANIP_SHARED", REPO / ".." / "shared"))
+BROAD = SHARED / "data" / "imu" / "broad"
+FIXTURE = REPO / "tests" / "data" / "broad_15_fast_translation_excerpt.hdf5"
+needs_broad = pytest.mark.skipif(not BROAD.is_dir(),
+                                 reason=f"BROAD data not found at {BROAD} (shared/ not beside "
+                                        "the checkout)")
 
-# Total RMSE [deg] measured by benchmarks/bench_estimation.py (ahrs 0.4.0, imufusion 1.3.3):
-# ahrs Madgwick (beta 0.1) and Mahony (Kp 0.74, Ki 0.0012) are too slow in pure Python to
-# rerun here (~4 s per trial each); imufusion is rerun below.
-ANCHORS = {
-    "02_undisturbed_slow_rotation_B": {"madgwick": 1.638, "mahony": 2.860},
-    "07_undisturbed_fast_rotation_B": {"madgwick": 4.829, "mahony": 5.166},
+# Total RMSE [deg] of the robust preset, measured (benchmarks/bench_estimation.py, VQF
+# 2.1.2 beside it), and the bound each trial is held to: the measurement + 0.1 deg, and
+# never above VQF 9D + 0.5 deg (the issue's acceptance).  The thesis preset (the old
+# defaults) measured 1.39, 3.04, 4.97, 40.58, 1.82, 4.84, 11.13, 8.22.
+MEASURED = {
+    "02_undisturbed_slow_rotation_B": (1.39, 1.01),  # (robust, VQF 9D)
+    "07_undisturbed_fast_rotation_B": (1.88, 1.71),
+    "10_undisturbed_slow_translation_A": (1.43, 2.09),
+    "15_undisturbed_fast_translation_A": (2.37, 2.80),
+    "24_disturbed_tapping_A": (1.59, 1.16),
+    "27_disturbed_phone_vibration_B": (6.69, 6.41),
+    "28_disturbed_stationary_magnet_A": (1.87, 2.38),
+    "32_disturbed_attached_magnet_1cm": (1.86, 1.71),
 }
-# DCM measured (default gains): 02 -> 1.390 total (1.287 heading, 0.525 inclination),
-# 07 -> 3.045 (2.389, 1.888).  Bounds a little above:
-BOUND = {"02_undisturbed_slow_rotation_B": 1.45, "07_undisturbed_fast_rotation_B": 3.15}
+BOUND = {k: min(r + 0.1, v + 0.5) for k, (r, v) in MEASURED.items()}
+
+
+def vqf_quats(rec) -> tuple[np.ndarray, np.ndarray]:
+    """VQF 9D and 6D (default parameters, offline = same as the online filter here)."""
+    from vqf import offlineVQF
+
+    out = offlineVQF(np.ascontiguousarray(rec.gyro), np.ascontiguousarray(rec.accel),
+                     np.ascontiguousarray(rec.mag), float(rec.t[1] - rec.t[0]), {})
+    return out["quat9D"], out["quat6D"]
+
+
+def test_fixture_excerpt_robust_near_vqf_thesis_far_off():
+    rec = read_recording(FIXTURE, "broad")
+    ref, mv = rec.reference["opt_quat"], rec.reference["movement"]
+    assert rec.t.size == 7143 and mv.sum() > 5000
+    robust = broad_rmse(estimate_attitude(rec.t, rec.gyro, rec.accel, rec.mag), ref, mv)
+    thesis = broad_rmse(estimate_attitude(rec.t, rec.gyro, rec.accel, rec.mag,
+                                          preset="thesis"), ref, mv)
+    v9 = broad_rmse(vqf_quats(rec)[0], ref, mv)
+    # measured: robust 1.13 (heading 1.10, inclination 0.25), thesis 3.59 (2.92, 2.09),
+    # VQF 9D 0.96
+    assert robust["total"] < 1.25
+    assert robust["total"] <= v9["total"] + 0.5
+    assert thesis["total"] > 1.25
+    assert robust["inclination"] < 0.35 < thesis["inclination"]
+
+
+@needs_broad
+@pytest.mark.parametrize("name", sorted(MEASURED))
+def test_every_shared_trial_within_its_bound_and_vqf(name):
+    path = BROAD / f"{name}.hdf5"
+    if not path.is_file():
+        pytest.skip(f"{path} absent")
+    rec = read_recording(path, "broad")
+    ref, mv = rec.reference["opt_quat"], rec.reference["movement"]
+    r = broad_rmse(estimate_attitude(rec.t, rec.gyro, rec.accel, rec.mag), ref, mv)
+    v9 = broad_rmse(vqf_quats(rec)[0], ref, mv)
+    assert r["total"] <= BOUND[name]
+    assert r["total"] <= v9["total"] + 0.5
+    # components are consistent with the total (total^2 <= heading^2 + incl^2 + slack)
+    assert r["total"] ** 2 <= (r["heading"] ** 2 + r["inclination"] ** 2) * 1.05
+    if name[:2] in ("15", "28"):  # the bound is one the old defaults fail
+        th = broad_rmse(estimate_attitude(rec.t, rec.gyro, rec.accel, rec.mag,
+                                          preset="thesis"), ref, mv)
+        assert th["total"] > BOUND[name]
+
+
+@needs_broad
+def test_mean_over_the_shared_trials_at_most_vqfs():
+    ours, theirs = [], []
+    for name in MEASURED:
+        rec = read_recording(BROAD / f"{name}.hdf5", "broad")
+        ref, mv = rec.reference["opt_quat"], rec.reference["movement"]
+        ours.append(broad_rmse(estimate_attitude(rec.t, rec.gyro, rec.accel, rec.mag), ref,
+                               mv)["total"])
+        theirs.append(broad_rmse(vqf_quats(rec)[0], ref, mv)["total"])
+    assert np.mean(ours) <= np.mean(theirs)
 
 
 def run_imufusion(rec):
@@ -51,45 +119,26 @@ def run_imufusion(rec):
     return out
 
 
-@pytest.fixture(scope="module", params=sorted(BOUND))
-def trial(request):
-    rec = read_recording(BROAD / f"{request.param}.hdf5")
-    return request.param, rec
-
-
-def test_dcm_no_worse_than_the_best_anchor(trial):
-    name, rec = trial
+def test_anchor_frame_conversion_is_right():
+    """imufusion and VQF in ENU agree with the reference; NWU would be 90 deg off."""
+    rec = read_recording(FIXTURE, "broad")
     ref, mv = rec.reference["opt_quat"], rec.reference["movement"]
-    dcm = broad_rmse(estimate_attitude(rec.t, rec.gyro, rec.accel, rec.mag), ref, mv)
-    fusion = broad_rmse(run_imufusion(rec), ref, mv)
-    best = min(fusion["total"], *ANCHORS[name].values())
-    assert dcm["total"] <= BOUND[name]
-    assert dcm["total"] <= best
-    # components are consistent with the total (total^2 <= heading^2 + incl^2 + slack)
-    assert dcm["total"] ** 2 <= (dcm["heading"] ** 2 + dcm["inclination"] ** 2) * 1.05
-
-
-def test_anchor_frame_conversion_is_right(trial):
-    """imufusion in ENU agrees with the reference; NWU would be 90 deg off in heading."""
-    name, rec = trial
-    ref, mv = rec.reference["opt_quat"], rec.reference["movement"]
-    r = broad_rmse(run_imufusion(rec), ref, mv)
-    assert r["heading"] < 10.0
+    assert broad_rmse(run_imufusion(rec), ref, mv)["heading"] < 10.0
+    assert broad_rmse(vqf_quats(rec)[0], ref, mv)["heading"] < 3.0
     rz = np.array([np.sqrt(0.5), 0, 0, -np.sqrt(0.5)])  # pretend the output were NWU
     wrong = broad_rmse(quat_multiply(rz, ref), ref, mv)
     assert wrong["heading"] == pytest.approx(90.0, abs=1e-4)
     assert wrong["inclination"] == pytest.approx(0.0, abs=1e-4)
 
 
-def test_first_order_integration_is_much_worse_on_fast_rotation(trial):
-    name, rec = trial
-    if not name.startswith("07"):
-        pytest.skip("fast-rotation trial only")
+@needs_broad
+def test_first_order_integration_is_much_worse_on_fast_rotation():
+    rec = read_recording(BROAD / "07_undisturbed_fast_rotation_B.hdf5", "broad")
     ref, mv = rec.reference["opt_quat"], rec.reference["movement"]
     exact = broad_rmse(estimate_attitude(rec.t, rec.gyro, rec.accel, rec.mag), ref, mv)
     first = broad_rmse(estimate_attitude(rec.t, rec.gyro, rec.accel, rec.mag, first_order=True),
                        ref, mv)
-    # measured 3.0 deg vs 34.5 deg
+    # measured (thesis preset) 3.0 deg vs 34.5 deg
     assert first["total"] > 2 * exact["total"]
 
 

@@ -110,3 +110,32 @@ def test_cli_on_a_broad_file(tmp_path):
     data = read_out(out)
     assert data.shape[0] == 53240
     np.testing.assert_allclose(np.diff(data[:, 0]), 1 / 285.7142857142857, rtol=1e-6)
+
+
+FIXTURE = Path(__file__).resolve().parents[1] / "data" / "broad_15_fast_translation_excerpt.hdf5"
+
+
+def test_cli_filter_presets_on_the_fixture(tmp_path, capsys):
+    from quadmanip.estimation import broad_rmse
+    from quadmanip.estimation.io import read_recording
+
+    rec = read_recording(FIXTURE, "broad")
+    ref, mv = rec.reference["opt_quat"], rec.reference["movement"]
+    err = {}
+    for preset in ("robust", "thesis"):
+        out = tmp_path / f"{preset}.csv"
+        assert main(["estimate", "attitude", str(FIXTURE), "--format", "broad", "-o", str(out),
+                     "--filter", preset]) == 0
+        q = read_out(out)[:, 1:5]
+        np.testing.assert_allclose(q, estimate_attitude(rec.t, rec.gyro, rec.accel, rec.mag,
+                                                        preset=preset), atol=1e-9)
+        err[preset] = broad_rmse(q, ref, mv)["total"]
+    assert err["robust"] < err["thesis"]
+    # the default is the robust preset; gains still apply on top of a preset
+    out = tmp_path / "d.csv"
+    assert main(["estimate", "attitude", str(FIXTURE), "-o", str(out), "--kp-rp", "0.2"]) == 0
+    np.testing.assert_allclose(read_out(out)[:, 1:5], estimate_attitude(
+        rec.t, rec.gyro, rec.accel, rec.mag, kp_rp=0.2), atol=1e-9)
+    capsys.readouterr()
+    assert main(["estimate", "attitude", str(FIXTURE), "-o", str(out), "--filter", "fast"]) == 2
+    assert "--filter='fast'" in capsys.readouterr().err

@@ -1,4 +1,7 @@
-"""DCM filter kernel: exact integration, alignment, the PI loops, weighting, gating."""
+"""DCM filter kernel: exact integration, alignment, the PI loops, weighting, gating.
+
+The loop-dynamics tests here are of the ``thesis`` preset (Premerlani & Bizard's loops);
+the robust preset's are in ``test_robust.py``."""
 
 from __future__ import annotations
 
@@ -74,7 +77,7 @@ def test_exact_integration_at_fast_rotation_and_first_order_baseline():
 def test_convergence_from_a_wrong_attitude_and_yaw_loop_only_turns_yaw():
     R_true = Rotation.from_euler("ZYX", [0.8, 0.1, -0.2]).as_matrix()
     a, mg = readings(R_true)
-    f = AttitudeFilter(kp_rp=1.0, kp_yaw=1.0)
+    f = AttitudeFilter(preset="thesis", kp_rp=1.0, kp_yaw=1.0)
     f.update(np.zeros(3), a, mg, 0.0)
     # perturb: 20 deg about inertial z (heading only) and 10 deg about inertial x (tilt)
     Rz = Rotation.from_euler("z", 20 * DEG).as_matrix()
@@ -115,8 +118,8 @@ def test_gyro_bias_is_estimated_by_the_integrators():
     n = 300 * 200  # 300 s at 200 Hz
     t = np.arange(n) * 0.005
     q = estimate_attitude(t, np.tile(bias, (n, 1)), np.tile(a, (n, 1)), np.tile(mg, (n, 1)),
-                          kp_rp=0.5, ki_rp=0.05, kp_yaw=0.5, ki_yaw=0.05)
-    f = AttitudeFilter(kp_rp=0.5, ki_rp=0.05, kp_yaw=0.5, ki_yaw=0.05)
+                          preset="thesis", kp_rp=0.5, ki_rp=0.05, kp_yaw=0.5, ki_yaw=0.05)
+    f = AttitudeFilter(preset="thesis", kp_rp=0.5, ki_rp=0.05, kp_yaw=0.5, ki_yaw=0.05)
     dts = np.diff(t, prepend=t[0])
     for k in range(n):
         f.update(bias, a, mg, dts[k])
@@ -129,7 +132,7 @@ def test_gyro_bias_is_estimated_by_the_integrators():
 def test_accelerometer_weight_falls_with_the_acceleration():
     for norm, slope, w in ((1.0, 1.0, 1.0), (1.5, 1.0, 0.5), (1.5, 2.0, 0.0), (0.8, 2.0, 0.6),
                            (3.0, 1.0, 0.0)):
-        f = AttitudeFilter(acc_weight_slope=slope)
+        f = AttitudeFilter(preset="thesis", acc_weight_slope=slope)
         f.update(np.zeros(3), np.array([0, 0, G]), None, 0.0)
         f.update(np.zeros(3), np.array([0, 0, G * norm]), None, 0.01)
         assert f.state[S_ACC_W] == pytest.approx(w)
@@ -137,7 +140,7 @@ def test_accelerometer_weight_falls_with_the_acceleration():
 
 def test_magnetic_disturbance_gate():
     a, mg = readings(np.eye(3))
-    f = AttitudeFilter(kp_yaw=1.0)
+    f = AttitudeFilter(preset="thesis", kp_yaw=1.0)
     f.update(np.zeros(3), a, mg, 0.0)
     f.update(np.zeros(3), a, 1.05 * mg, 0.01)
     assert f.state[S_MAG_W] == 1.0

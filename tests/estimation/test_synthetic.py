@@ -72,11 +72,14 @@ def test_datasheet_noise_recovers_the_attitude(truth, seed):
     tot, head, incl = _errors_deg(out.t, out.quaternion, t, q)
     late = out.t > 10.0
     rms = float(np.sqrt(np.mean(tot[late] ** 2)))
-    # measured (seeds 0, 1, 2): 0.43-0.51 deg rms, max 0.77-0.99 deg; the accelerometer's
-    # residual bias (10 mg per axis ~ 0.6 deg of tilt) dominates, the ITG3205's turn-on
-    # bias is absorbed by the integrators
-    assert rms < 0.8
-    assert tot[late].max() < 1.5
+    # measured (seeds 0, 1, 2), robust preset: 0.49-0.81 deg rms, max 0.74-1.27 deg
+    # (inclination 0.24-0.42); thesis preset 0.43-0.51 rms.  This history never rests, so
+    # the robust preset never learns the ITG3205's turn-on bias (0.1 deg/s per axis): the
+    # z part holds a heading error b_z / kp_yaw (~1.4 deg at 0.1 deg/s), which the thesis
+    # preset's heading integrator absorbs (it would absorb a heading error as bias too;
+    # test_robust.py).  The simulator's mission starts with 10 s on the pad.
+    assert rms < 1.0
+    assert tot[late].max() < 1.6
     # hover at 1 m, but tilts up to 34 deg put the ground outside the sonar's beam most
     # of the time: the altitude rests on the barometer (0.25 m noise, drifting 1 cm/rt(s))
     assert np.nanmean(np.abs(out.x_hat[late, IZ] - 1.0)) < 0.3

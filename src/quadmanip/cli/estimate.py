@@ -10,13 +10,14 @@ from rich.console import Console
 
 from ..errors import InputError
 from ..estimation import estimate_attitude, to_euler
+from ..estimation.dcm import PRESET_NAMES
 from ..estimation.io import FORMATS, read_recording, write_attitude_csv
 
 app = typer.Typer(help="Estimate attitude (and more) from recorded sensor data.",
                   no_args_is_help=True)
 
 
-def _gain(name: str, value: float | None, into: dict[str, float]) -> None:
+def _gain(name: str, value: float | None, into: dict[str, float | str]) -> None:
     if value is not None:
         into[name] = value
 
@@ -36,12 +37,16 @@ def attitude(
     ki_rp: Annotated[float | None, typer.Option(help="roll/pitch I gain (rad/s^2 per rad)")] = None,
     kp_yaw: Annotated[float | None, typer.Option(help="yaw P gain (rad/s per rad)")] = None,
     ki_yaw: Annotated[float | None, typer.Option(help="yaw I gain (rad/s^2 per rad)")] = None,
+    filter_: Annotated[str, typer.Option("--filter", help="DCM preset: robust (default) or "
+                                         "thesis (the thesis's original loop)")] = "robust",
 ) -> None:
     """Attitude with the DCM complementary filter (ENU frame, y = magnetic north)."""
     if fmt not in FORMATS:
         raise InputError(f"--format={fmt!r}: expected one of {', '.join(FORMATS)}")
+    if filter_ not in PRESET_NAMES:
+        raise InputError(f"--filter={filter_!r}: expected one of {', '.join(PRESET_NAMES)}")
     rec = read_recording(input_path, fmt)
-    gains: dict[str, float] = {}
+    gains: dict[str, float | str] = {"preset": filter_}
     for name, value in (("kp_rp", kp_rp), ("ki_rp", ki_rp), ("kp_yaw", kp_yaw),
                         ("ki_yaw", ki_yaw)):
         _gain(name, value, gains)

@@ -1,5 +1,6 @@
 """Public attitude API: :func:`estimate_attitude` over a recording, :class:`AttitudeFilter`
-step by step.  Both run the one DCM kernel of :mod:`quadmanip.estimation.dcm`.
+step by step.  Both run the one DCM kernel of :mod:`quadmanip.estimation.dcm`, in
+the preset chosen with ``preset=`` (``"robust"``, default, or ``"thesis"``).
 
 Frames: body axes of the IMU; inertial frame East-North-Up with y along
 *magnetic* north (so no declination enters).  Quaternions are (w, x, y, z),
@@ -15,14 +16,25 @@ import numpy as np
 
 from ..errors import InputError
 from .dcm import (
+    NG,
+    NS,
+    NW,
     S_ACC_W,
     S_INIT,
     S_OMEGA_B,
     S_OMEGA_I,
     S_R,
+    STEP_BAD_ACCEL,
+    STEP_BAD_DT,
+    STEP_BAD_GYRO,
+    STEP_BAD_MAG,
+    STEP_OK,
+    W_GAINS,
+    W_Q,
+    W_STATE,
+    dcm_filter_step,
     dcm_quaternion,
     dcm_run,
-    dcm_update,
     make_gains,
     new_state,
 )
@@ -110,7 +122,9 @@ def estimate_attitude(
         sample is replaced by the previous one, and a NaN accelerometer or
         magnetometer sample just skips that correction.
     **gains : fields of :class:`~quadmanip.estimation.dcm.DcmGains` (``kp_rp``,
-        ``ki_rp``, ``kp_yaw``, ``ki_yaw``, ...).
+        ``ki_rp``, ``kp_yaw``, ``ki_yaw``, ...), among them ``preset="robust"``
+        (default) or ``"thesis"`` (the thesis's DCM), which sets the defaults of the
+        others.
 
     Returns
     -------
@@ -154,6 +168,9 @@ def estimate_attitude(
 class AttitudeFilter:
     """Step-by-step DCM filter (same kernel as :func:`estimate_attitude`).
 
+    ``**gains`` are fields of :class:`~quadmanip.estimation.dcm.DcmGains`, among them
+    ``preset="robust"`` (default) or ``"thesis"``.
+
     Example
     -------
     >>> f = AttitudeFilter(kp_rp=0.1)
@@ -162,30 +179,57 @@ class AttitudeFilter:
 
     def __init__(self, **gains: Any) -> None:
         self.gains = make_gains(**gains)
-        self._g = self.gains.to_array()
-        self.state = new_state()
-        self._q = np.array([1.0, 0.0, 0.0, 0.0])
+        self._work = np.zeros(NW)
+        self._work[W_STATE:W_STATE + NS] = new_state()
+        self._work[W_GAINS:W_GAINS + NG] = self.gains.to_array()
+        #: the filter state (a view into the work vector; layout ``dcm.S_*``)
+        self.state = self._work[W_STATE:W_STATE + NS]
+        self._g = self._work[W_GAINS:W_GAINS + NG]
+        self._q = self._work[W_Q:W_Q + 4]
         self._zero3 = np.zeros(3)
 
     def update(self, gyro: np.ndarray, accel: np.ndarray, mag: np.ndarray | None = None,
                dt: float = 0.0) -> np.ndarray:
-        """Advance by ``dt`` [s] with one sample; returns the quaternion (copy)."""
+        """Advance by ``dt`` [s] with one sample; returns the quaternion (copy).
+
+        One compiled call (:func:`~quadmanip.estimation.dcm.dcm_filter_step`) checks
+        and runs the sample when the inputs are contiguous float64 vectors (a row of
+        an (N, 3) array is); anything else is converted first.
+        """
+        try:
+            if mag is None:
+                code = dcm_filter_step(self._work, gyro, accel, self._zero3, False, dt)
+            else:
+                code = dcm_filter_step(self._work, gyro, accel, mag, True, dt)
+        except TypeError:  # not float64 C vectors (lists, float32, 2-D, ...): convert
+            code = self._update_converted(gyro, accel, mag, dt)
+        if code != STEP_OK:
+            raise InputError(self._message(code, gyro, accel, mag, dt))
+        return self._q.copy()
+
+    def _update_converted(self, gyro: Any, accel: Any, mag: Any, dt: Any) -> int:
         gy = np.ascontiguousarray(gyro, dtype=np.float64)
         ac = np.ascontiguousarray(accel, dtype=np.float64)
-        if gy.shape != (3,) or ac.shape != (3,):
-            raise InputError(f"gyro {gy.shape}, accel {ac.shape}: expected (3,) each")
-        if not (dt >= 0.0 and np.isfinite(dt)):
-            raise InputError(f"dt={dt!r}: expected a finite step >= 0 s")
-        if mag is None:
-            mg, use = self._zero3, False
-        else:
-            mg = np.ascontiguousarray(mag, dtype=np.float64)
-            if mg.shape != (3,):
-                raise InputError(f"mag {mg.shape}: expected (3,)")
-            use = True
-        dcm_update(self.state, self._g, gy, ac, mg, use, float(dt))
-        dcm_quaternion(self.state, self._q)
-        return self._q.copy()
+        mg = self._zero3 if mag is None else np.ascontiguousarray(mag, dtype=np.float64)
+        for name, v in (("gyro", gy), ("accel", ac), ("mag", mg)):
+            if v.shape != (3,):
+                raise InputError(f"{name}: shape {v.shape}; expected (3,)")
+        try:
+            step = float(dt)
+        except (TypeError, ValueError):
+            raise InputError(f"dt={dt!r}: expected a finite step >= 0 s") from None
+        return int(dcm_filter_step(self._work, gy, ac, mg, mag is not None, step))
+
+    @staticmethod
+    def _message(code: int, gyro: Any, accel: Any, mag: Any, dt: Any) -> str:
+        if code == STEP_BAD_DT:
+            return f"dt={dt!r}: expected a finite step >= 0 s"
+        name, v = {STEP_BAD_GYRO: ("gyro", gyro), STEP_BAD_ACCEL: ("accel", accel),
+                   STEP_BAD_MAG: ("mag", mag)}[code]
+        arr = np.asarray(v)
+        if arr.shape != (3,):
+            return f"{name}: shape {arr.shape}; expected (3,)"
+        return f"{name}={arr.tolist()!r}: infinite value (NaN marks a dropout; inf is refused)"
 
     @property
     def aligned(self) -> bool:
