@@ -11,6 +11,7 @@ from rich.console import Console
 from ..atomic import check_output
 from ..errors import InputError
 from ..estimation import estimate_attitude, to_euler
+from ..estimation.dcm import PRESET_NAMES
 from ..estimation.io import (
     ACCEL_UNITS,
     FORMATS,
@@ -24,7 +25,7 @@ app = typer.Typer(help="Estimate attitude (and more) from recorded sensor data."
                   no_args_is_help=True)
 
 
-def _gain(name: str, value: float | None, into: dict[str, float]) -> None:
+def _gain(name: str, value: float | None, into: dict[str, float | str]) -> None:
     if value is not None:
         into[name] = value
 
@@ -51,10 +52,14 @@ def attitude(
     accel_unit: Annotated[str, typer.Option(
         help=f"unit of a CSV's accelerometer columns: {', '.join(ACCEL_UNITS)} (auto: m/s^2, "
              "or g / mg converted with a warning when the norm at rest says so)")] = "auto",
+    filter_: Annotated[str, typer.Option("--filter", help="DCM preset: robust (default) or "
+                                         "thesis (the thesis's original loop)")] = "robust",
 ) -> None:
     """Attitude with the DCM complementary filter (ENU frame, y = magnetic north)."""
     if fmt not in FORMATS:
         raise InputError(f"--format={fmt!r}: expected one of {', '.join(FORMATS)}")
+    if filter_ not in PRESET_NAMES:
+        raise InputError(f"--filter={filter_!r}: expected one of {', '.join(PRESET_NAMES)}")
     # before reading: an output equal to the input (it was destroyed) or unwritable
     check_output(output, inputs=[input_path], what="-o")
     rec = read_recording(input_path, fmt, time_unit=time_unit, gyro_unit=gyro_unit,
@@ -62,7 +67,7 @@ def attitude(
     err = Console(stderr=True, soft_wrap=True)
     for note in rec.notes:
         err.print(f"warning: {note}", highlight=False, markup=False)
-    gains: dict[str, float] = {}
+    gains: dict[str, float | str] = {"preset": filter_}
     for name, value in (("kp_rp", kp_rp), ("ki_rp", ki_rp), ("kp_yaw", kp_yaw),
                         ("ki_yaw", ki_yaw)):
         _gain(name, value, gains)
