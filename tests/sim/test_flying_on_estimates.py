@@ -102,12 +102,18 @@ def test_reproducible_by_seed():
     np.testing.assert_array_equal(a.log, b.log)
     c = simulate(sc.model_copy(update={"sensors": sc.sensors.model_copy(update={"seed": 6})}))
     assert np.max(np.abs(c["phi_est"] - a["phi_est"])) > 1e-4
-    # changing one sensor's rate leaves the others' noise alone (one Generator each)
-    slow_mag = sc.sensors.model_copy(update={"mag": sc.sensors.mag.model_copy(
-        update={"rate_hz": 50.0})})
+    # changing one sensor's rate leaves the others' noise alone (one Generator each).
+    # The loop is closed, so the true altitude the barometer reads moves by round-off-
+    # sized amounts with the estimate; with quantisation off, those stay far below the
+    # barometer's 0.25 m noise, which a re-drawn noise sequence would not.
+    fine = sc.sensors.model_copy(update={"baro": sc.sensors.baro.model_copy(
+        update={"lsb": 0.0})})
+    e = simulate(sc.model_copy(update={"sensors": fine}))
+    slow_mag = fine.model_copy(update={"mag": fine.mag.model_copy(update={"rate_hz": 50.0})})
     d = simulate(sc.model_copy(update={"sensors": slow_mag}))
-    np.testing.assert_array_equal(d.sensor_streams().baro, a.sensor_streams().baro[
-        :d.sensor_streams().baro.size])
+    n = d.sensor_streams().baro.size
+    np.testing.assert_allclose(d.sensor_streams().baro, e.sensor_streams().baro[:n],
+                               rtol=0, atol=5e-3)
 
 
 def test_noiseless_sensors_give_a_close_estimate():
