@@ -16,6 +16,7 @@ import time
 import numpy as np
 from numba import literally, njit
 
+from quadmanip._specialise import specialised
 from quadmanip.control import Measurement, Reference, make_controller
 from quadmanip.control.dispatch import controller_step
 from quadmanip.dynamics import forward_dynamics_kernel, rk4_step
@@ -83,9 +84,11 @@ def main() -> None:
     for name in ("fbl", "dflc", "fmrlc"):
         ctrl = make_controller(name, params, 1.8e-3)
         ctrl.step(0.0, Measurement(q0, np.zeros(8)), Reference.from_array(refs[0]))
-        _ctrl_loop(ctrl.kind, ctrl.cparams, ctrl.cstate, p, meas.copy(), refs, 10, cmd)
-        costs[name] = best(lambda c=ctrl: _ctrl_loop(c.kind, c.cparams, c.cstate, p,
-                                                     meas.copy(), refs, n, cmd)) / n
+        loop = specialised(_ctrl_loop, (ctrl.kind,), ctrl.cparams, ctrl.cstate, p, meas,
+                           refs, n, cmd)
+        loop(ctrl.kind, ctrl.cparams, ctrl.cstate, p, meas.copy(), refs, 10, cmd)
+        costs[name] = best(lambda c=ctrl, f=loop: f(c.kind, c.cparams, c.cstate, p,
+                                                    meas.copy(), refs, n, cmd)) / n
     u = np.array([12.0, 0.01, -0.02, 0.003, 0.1, -0.05])
     out = np.empty(16)
     _fd_loop(p, q0.copy(), np.zeros(8), u, 10, out)

@@ -32,6 +32,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from .params.layout import N_ROTORS
 from .state import IPSI, ITH1, ITH2, IX, IY, IZ, NQ, NU, NV
 
 __all__ = [
@@ -118,7 +119,7 @@ def enum(name: str, fields: Sequence[str]) -> Layout:
 #: What the controller is given: the state (estimate or truth, layout of
 #: :mod:`quadmanip.state`) and the rotor speeds at the last command [rad/s]
 #: (the gyroscopic terms of Eqs. FBL_Ta1-FBL_Ta2).
-MEASUREMENT = chain("measurement", [("q", NQ), ("v", NV), ("omega", 4)])
+MEASUREMENT = chain("measurement", [("q", NQ), ("v", NV), ("omega", N_ROTORS)])
 M_Q = MEASUREMENT.offset("q")
 M_V = MEASUREMENT.offset("v")
 M_OMEGA = MEASUREMENT.offset("omega")
@@ -173,7 +174,7 @@ C_NAMES: tuple[str, ...] = ("T", "tau1", "tau2", "tau3", "tau_j1", "tau_j2", "ph
 #: The allocation stage's output: PWM per rotor [us], the applied input ``u`` (layout
 #: ``quadmanip.state.U*``: the rotors' wrench, then the servo-limited joint torques;
 #: the dynamics integrate it held over the period) and the saturation flags.
-ACTUATION = chain("actuation", [("pwm", 4), ("u", NU), ("sat_rotor", 1), ("sat_servo", 1)])
+ACTUATION = chain("actuation", [("pwm", N_ROTORS), ("u", NU), ("sat_rotor", 1), ("sat_servo", 1)])
 A_PWM = ACTUATION.offset("pwm")
 A_U = ACTUATION.offset("u")
 A_SAT_ROTOR = ACTUATION.offset("sat_rotor")
@@ -187,7 +188,7 @@ A_SIZE = ACTUATION.size
 #: accelerometer's reading at ``t`` is under it), the rotor speeds [rad/s] and their
 #: ``Omega_bar``.
 LOOP_MEMORY = chain("loop memory", [("payload", 1), ("next_event", 1), ("act", A_SIZE),
-                                    ("omega", 4), ("omega_bar", 1)])
+                                    ("omega", N_ROTORS), ("omega_bar", 1)])
 LM_PAYLOAD = LOOP_MEMORY.offset("payload")
 LM_NEXT_EVENT = LOOP_MEMORY.offset("next_event")
 LM_ACT = LOOP_MEMORY.offset("act")

@@ -16,7 +16,7 @@ from ..atomic import atomic_folder, check_output, provenance, short_name
 from ..control import CONTROLLERS
 from ..errors import EXIT_DIVERGED, QuadmanipError
 from ..params import NAMED_SETS
-from ..sim import BUILTIN_SCENARIOS, Scenario, SimResult, load_scenario, simulate
+from ..sim import BUILTIN_SCENARIOS, Scenario, SimResult, simulate
 from ..sim.compare import comparison_markdown
 
 console = Console(soft_wrap=True)

@@ -54,6 +54,7 @@ from .._fields import Real
 from .._fields import unit_field as _g
 from .._validate import validation_message
 from ..errors import InputError
+from ..rotations import so3_exp_coefficients, zyx_entries
 
 # --------------------------------------------------------------------------- state layout
 S_R = 0  #: R_ib, 9 entries row-major (body -> inertial ENU)
@@ -217,17 +218,10 @@ def dcm_align(state: np.ndarray, accel_b: np.ndarray, mag_b: np.ndarray, use_mag
     if not done:
         phi = math.atan2(ay, az)
         theta = math.atan2(-ax, math.sqrt(ay * ay + az * az))
-        cf = math.cos(phi)
-        sf = math.sin(phi)
-        ct = math.cos(theta)
-        st = math.sin(theta)
-        # R_ib with psi = 0: rows (ct, st sf, st cf), (0, cf, -sf)
-        state[S_R + 0] = ct
-        state[S_R + 1] = st * sf
-        state[S_R + 2] = st * cf
-        state[S_R + 3] = 0.0
-        state[S_R + 4] = cf
-        state[S_R + 5] = -sf
+        # R_ib with psi = 0: its first two rows
+        e = zyx_entries(phi, theta, 0.0)
+        for i in range(6):
+            state[S_R + i] = e[i]
     state[S_R + 6] = ux
     state[S_R + 7] = uy
     state[S_R + 8] = uz
@@ -445,13 +439,8 @@ def dcm_update_ref(
     if gains[G_FIRST_ORDER] != 0.0:
         a = 1.0
         b = 0.0
-    elif th2 < 1e-8:
-        a = 1.0 - th2 / 6.0 + th2 * th2 / 120.0
-        b = 0.5 - th2 / 24.0 + th2 * th2 / 720.0
     else:
-        th = math.sqrt(th2)
-        a = math.sin(th) / th
-        b = (1.0 - math.cos(th)) / th2
+        a, b = so3_exp_coefficients(th2)
     e00 = 1.0 + b * (wx * wx - th2)
     e01 = -a * wz + b * wx * wy
     e02 = a * wy + b * wx * wz

@@ -22,26 +22,10 @@ import numpy as np
 from numba import njit
 
 from ..params.layout import P_L0, P_L1, P_L2
+from ..rotations import rot_zyx  # noqa: F401  (re-exported: the one ZYX rotation)
 
 #: |sin(theta1)| below this is a singular inverse-kinematics case (2 or 3).
 IK_SINGULAR_TOL = 1e-9
-
-
-@njit(cache=True)
-def rot_zyx(phi: float, theta: float, psi: float, R: np.ndarray) -> None:
-    """Write ``R = Rz(psi) Ry(theta) Rx(phi)`` (body to inertial) into ``R`` (3, 3)."""
-    cf, sf = math.cos(phi), math.sin(phi)
-    ct, st = math.cos(theta), math.sin(theta)
-    cp, sp = math.cos(psi), math.sin(psi)
-    R[0, 0] = cp * ct
-    R[0, 1] = cp * st * sf - sp * cf
-    R[0, 2] = cp * st * cf + sp * sf
-    R[1, 0] = sp * ct
-    R[1, 1] = sp * st * sf + cp * cf
-    R[1, 2] = sp * st * cf - cp * sf
-    R[2, 0] = -st
-    R[2, 1] = ct * sf
-    R[2, 2] = ct * cf
 
 
 @njit(cache=True)

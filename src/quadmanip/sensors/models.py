@@ -33,6 +33,7 @@ import math
 import numpy as np
 from numba import njit
 
+from ..rotations import to_body as _to_body
 from ..state import IPHI, IPSI, ITHETA, IX, IY, IZ
 from .specs import (
     AC_G,
@@ -88,21 +89,6 @@ def _adc(x: float, lsb: float, full_scale: float) -> float:
     if lsb > 0.0:
         x = round(x / lsb) * lsb
     return x
-
-
-@njit(cache=True)
-def _to_body(phi: float, theta: float, psi: float, x: float, y: float, z: float):
-    """``R_IB^T (x, y, z)`` with ``R_IB = Rz(psi) Ry(theta) Rx(phi)`` (inertial -> body)."""
-    cf = math.cos(phi)
-    sf = math.sin(phi)
-    ct = math.cos(theta)
-    st = math.sin(theta)
-    cp = math.cos(psi)
-    sp = math.sin(psi)
-    bx = cp * ct * x + sp * ct * y - st * z
-    by = (cp * st * sf - sp * cf) * x + (sp * st * sf + cp * cf) * y + ct * sf * z
-    bz = (cp * st * cf + sp * sf) * x + (sp * st * cf - cp * sf) * y + ct * cf * z
-    return bx, by, bz
 
 
 @njit(cache=True)

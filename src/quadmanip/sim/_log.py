@@ -27,6 +27,7 @@ import numpy as np
 from numba import njit
 
 from ..kinematics._kernels import euler_zyx, forward_kinematics_kernel, rotation_angle
+from ..params.layout import N_ROTORS
 from ..signals import (
     A_PWM,
     A_SAT_ROTOR,
@@ -80,7 +81,7 @@ F_SAT_SERVO = FULL.offset("sat_servo")
 F_SIZE = FULL.size
 
 #: Columns written every ``log_every``-th sample.
-STORED = chain("stored log", [("pwm", 4), ("u", NU), ("cmd", NU), ("omega", 4),
+STORED = chain("stored log", [("pwm", N_ROTORS), ("u", NU), ("cmd", NU), ("omega", N_ROTORS),
                               ("payload", 1), ("counts", N_COUNTED)])
 S_PWM = STORED.offset("pwm")
 S_U = STORED.offset("u")
@@ -112,7 +113,7 @@ def log_sample(log, k, x, ref, cmd, meas, mem, sensing):
     if k % every != 0:
         return
     srow = stored[k // every]
-    for i in range(4):
+    for i in range(N_ROTORS):
         srow[S_PWM + i] = mem[LM_ACT + A_PWM + i]
         srow[S_OMEGA + i] = mem[LM_OMEGA + i]
     for i in range(NU):
@@ -120,7 +121,7 @@ def log_sample(log, k, x, ref, cmd, meas, mem, sensing):
         srow[S_CMD + i] = cmd[C_U + i]
     srow[S_PAYLOAD] = mem[LM_PAYLOAD]
     if sensing is not None:
-        sst = sensing[1]
+        _spec, sst, _noise, _rec, _ng = sensing
         j = 0
         for s in range(N_SENSORS):
             if s != S_ACCEL:
@@ -215,8 +216,8 @@ def assemble(full: np.ndarray, stored: np.ndarray, every: int, Tc: float, p: np.
     log = tab[::every].copy()
     m = log.shape[0]
     s = stored[:m]
-    for name, off, width in (("u1", S_PWM, 4), ("T", S_U, NU), ("T_cmd", S_CMD, NU),
-                             ("omega1", S_OMEGA, 4), ("payload_mass", S_PAYLOAD, 1),
+    for name, off, width in (("u1", S_PWM, N_ROTORS), ("T", S_U, NU), ("T_cmd", S_CMD, NU),
+                             ("omega1", S_OMEGA, N_ROTORS), ("payload_mass", S_PAYLOAD, 1),
                              (SENSOR_COUNT_NAMES[0], S_COUNTS, N_COUNTED)):
         c = COL[name]
         log[:, c:c + width] = s[:, off:off + width]

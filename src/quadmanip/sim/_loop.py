@@ -53,9 +53,9 @@ def run_chunk(plant_kind, reference_kind, controller_kind, k0, k1, clock, plant,
               sensing, reference, controller, alloc, guard, mem, log):
     """Simulate control samples ``k0 .. k1 - 1``; returns ``(status, k, variable)``.
 
-    Mutates the plant state ``plant[2]``, ``mem``, the controller memory, the sensing
-    state and rows ``k0 .. k`` of the log.  On a guard failure at sample ``k`` row
-    ``k`` holds the last good sample and the state the offending one; on a
+    Mutates the plant state ``x`` of ``plant = (p, pc, x)``, ``mem``, the controller
+    memory, the sensing state and rows ``k0 .. k`` of the log.  On a guard failure at
+    sample ``k`` row ``k`` holds the last good sample and the state the offending one; on a
     non-finite command at ``k`` row ``k`` is not written and ``variable`` is the
     command entry.
     """
@@ -64,8 +64,7 @@ def run_chunk(plant_kind, reference_kind, controller_kind, k0, k1, clock, plant,
     literally(controller_kind)
     Tc, n_sub = clock
     dt = Tc / n_sub
-    x = plant[2]
-    p_true = plant[0]
+    p_true, _pc, x = plant
     meas = np.empty(M_SIZE)
     ref = np.zeros(REF_SIZE)
     cmd = np.empty(C_SIZE)

@@ -9,7 +9,7 @@ import math
 from numba import njit
 
 from ..allocation._kernels import allocate, omega_bar, rotor_outputs
-from ..params.layout import P_TAU1_MAX, P_TAU2_MAX
+from ..params.layout import N_ROTORS, P_TAU1_MAX, P_TAU2_MAX
 from ..signals import (
     A_PWM,
     A_SAT_ROTOR,
@@ -59,7 +59,7 @@ def measure(pk, plant, sensing, mem, mp, t, xdot, meas):
     """The controller's view: the estimate from the sensors due at ``t`` (the
     accelerometer under the inputs held until ``t``), or the true state; then the
     rotor speeds at the last command."""
-    x = plant[2]
+    _p, _pc, x = plant
     if sensing is not None:
         sspec, sst, noise, rec, ng = sensing
         if imu_due(sst, t):
@@ -69,7 +69,7 @@ def measure(pk, plant, sensing, mem, mp, t, xdot, meas):
     else:
         for i in range(NX):
             meas[i] = x[i]
-    for i in range(4):
+    for i in range(N_ROTORS):
         meas[M_OMEGA + i] = mem[LM_OMEGA + i]
 
 
@@ -94,9 +94,9 @@ def actuate(alloc, p, cmd, mem):
     limits: the actuation (``mem[LM_ACT:]``) held over the next period."""
     model, Einv, G_pwm_inv, A_pwm = alloc
     act = mem[LM_ACT:]
-    pwm = act[A_PWM:A_PWM + 4]
+    pwm = act[A_PWM:A_PWM + N_ROTORS]
     wrench = act[A_U + UT:A_U + UTAU3 + 1]
-    omega = mem[LM_OMEGA:LM_OMEGA + 4]
+    omega = mem[LM_OMEGA:LM_OMEGA + N_ROTORS]
     sat_r = allocate(p, model, Einv, G_pwm_inv, A_pwm, cmd[C_U + UT:C_U + UTAU3 + 1], pwm,
                      wrench)
     rotor_outputs(p, model, pwm, omega, wrench)
@@ -113,7 +113,7 @@ def actuate(alloc, p, cmd, mem):
 def integrate(pk, plant, sensing, mem, mp, t, dt, n_sub, xdot, xn):
     """``n_sub`` plant steps of ``dt`` with the actuation held (zero-order hold); with
     sensors, those due at each intermediate step instant are read before its step."""
-    x = plant[2]
+    _p, _pc, x = plant
     u = mem[LM_U:LM_U + NU]
     ob = mem[LM_OMEGA_BAR]
     for i_sub in range(n_sub):

@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from .._specialise import specialised
 from ..allocation import ROTOR_MODELS, OmegaMixer
 from ..control import CompiledController, make_controller
 from ..control.attitude import AttitudeController
@@ -234,11 +235,12 @@ class Engine:
         stop = self.n_samples if n is None else min(self.n_samples, self.k + int(n))
         chunk = chunk if chunk is not None else max(1, int(round(1.0 / self.Tc)))
         pk, rk, ck = self._kinds
+        bundles = (self._clock, self._plant, self._events, self._sense, self._reference,
+                   self._ctrl, self._alloc, self._guard, self.mem, self._log)
+        run = specialised(_loop.run_chunk, self._kinds, self.k, self.k, *bundles)
         while self.k < stop and self.status == STATUS_OK:
             k1 = min(stop, self.k + chunk)
-            status, k_end, var = _loop.run_chunk(
-                pk, rk, ck, self.k, k1, self._clock, self._plant, self._events, self._sense,
-                self._reference, self._ctrl, self._alloc, self._guard, self.mem, self._log)
+            status, k_end, var = run(pk, rk, ck, self.k, k1, *bundles)
             self.status, self._k_end, self._var = status, k_end, var
             if progress is not None:
                 progress(min(1.0, k1 / self.n_samples))

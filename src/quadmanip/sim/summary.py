@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from ..rotations import rot_zyx_batch
 from ..state import Q_NAMES
 from .columns import EE_NAMES
 
@@ -68,19 +69,10 @@ def _wrap(e: np.ndarray) -> np.ndarray:
 
 
 def _rot(phi: np.ndarray, theta: np.ndarray, psi: np.ndarray) -> np.ndarray:
-    """(n, 3, 3) ``Rz(psi) Ry(theta) Rx(phi)``."""
-    cf, sf, ct, st, cp, sp = (np.cos(phi), np.sin(phi), np.cos(theta), np.sin(theta),
-                              np.cos(psi), np.sin(psi))
+    """(n, 3, 3) ``Rz(psi) Ry(theta) Rx(phi)`` (:func:`quadmanip.rotations.rot_zyx`)."""
+    phi, theta, psi = (np.ascontiguousarray(a, dtype=float) for a in (phi, theta, psi))
     R = np.empty(phi.shape + (3, 3))
-    R[..., 0, 0] = cp * ct
-    R[..., 0, 1] = cp * st * sf - sp * cf
-    R[..., 0, 2] = cp * st * cf + sp * sf
-    R[..., 1, 0] = sp * ct
-    R[..., 1, 1] = sp * st * sf + cp * cf
-    R[..., 1, 2] = sp * st * cf - cp * sf
-    R[..., 2, 0] = -st
-    R[..., 2, 1] = ct * sf
-    R[..., 2, 2] = ct * cf
+    rot_zyx_batch(phi, theta, psi, R)
     return R
 
 

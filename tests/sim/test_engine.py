@@ -1,0 +1,124 @@
+"""The engine (issue 9): one loop for every plant, chunking and stepping exact, the
+external command kind, log decimation, the kind registries, and small stored numbers
+of the base commit cb16bb9 the results must keep."""
+
+from __future__ import annotations
+
+import typing
+
+import numpy as np
+import pytest
+
+from quadmanip.allocation import ROTOR_MODELS
+from quadmanip.control.registry import CONTROLLER_KINDS, MISSION_CONTROLLERS
+from quadmanip.signals import C_PHI_D, C_SIZE, C_THETA_D, STATUS_OK
+from quadmanip.sim import Engine, load_scenario, simulate
+from quadmanip.sim.columns import COL
+from quadmanip.sim.plants import PLANT_KINDS
+from quadmanip.sim.references import REFERENCE_KINDS
+from quadmanip.sim.scenario import Scenario, SimSpec
+
+TC = 0.0018
+
+
+def short(name: str = "thesis", duration: float = 2.0, **sim) -> Scenario:
+    sc = load_scenario(name)
+    upd: dict[str, typing.Any] = {"duration": duration}
+    if sim:
+        upd["sim"] = sc.sim.model_copy(update=sim)
+    return sc.model_copy(update=upd)
+
+
+def test_chunks_and_single_steps_continue_exactly():
+    sc = short()
+    whole = simulate(sc)
+    e = Engine(sc)
+    e.advance(100, chunk=37)
+    for _ in range(50):
+        assert e.step() == STATUS_OK
+    e.advance()
+    assert e.done
+    np.testing.assert_array_equal(e.result().log, whole.log)
+
+
+def test_external_commands_reproduce_the_controller_bitwise():
+    sc = short(duration=1.0)
+    ref = simulate(sc)
+    cmd_cols = [COL[n] for n in ("T_cmd", "tau1_cmd", "tau2_cmd", "tau3_cmd", "tau_j1_cmd",
+                                 "tau_j2_cmd")]
+    e = Engine(sc, external=True)
+    assert e.controller.name == "external"
+    k = 0
+    while not e.done:
+        c = np.zeros(C_SIZE)
+        c[:6] = ref.log[k, cmd_cols]
+        c[C_PHI_D] = ref.log[k, COL["phi_d"]]
+        c[C_THETA_D] = ref.log[k, COL["theta_d"]]
+        assert e.step(c) == STATUS_OK
+        k += 1
+    np.testing.assert_array_equal(e.result().log, ref.log)
+    with pytest.raises(ValueError, match="external=True"):
+        Engine(sc).step(np.zeros(C_SIZE))
+
+
+def test_log_every_stores_less_and_keeps_every_summary_figure():
+    full = simulate(short(duration=16.0))  # the pick at 15 s is in the summary
+    dec = simulate(short(duration=16.0, log_every=7))
+    np.testing.assert_array_equal(dec.log, full.log[::7])
+    a, b = full.summary(), dec.summary()
+    for key in ("wall_time_s", "realtime_factor"):
+        a.pop(key), b.pop(key)
+    assert a == b
+
+
+def test_log_every_is_validated():
+    with pytest.raises(ValueError, match="log_every"):
+        SimSpec(log_every=0)
+
+
+def test_one_registry_per_stage_is_what_validation_reads():
+    assert typing.get_args(Scenario.model_fields["controller"].annotation) == MISSION_CONTROLLERS
+    assert set(typing.get_args(SimSpec.model_fields["rotor_model"].annotation)) == set(
+        ROTOR_MODELS)
+    assert {c.name for c in CONTROLLER_KINDS} >= {"fbl", "dflc", "fmrlc", "attitude",
+                                                   "external"}
+    assert len({k.name for k in PLANT_KINDS}) == len(PLANT_KINDS) == 2
+    assert len({k.name for k in REFERENCE_KINDS}) == len(REFERENCE_KINDS) == 2
+    for k in PLANT_KINDS:
+        assert k.accel is not None and k.advance is not None
+
+
+def test_the_rig_is_the_mission_loop_with_other_kinds():
+    e = Engine(short("rig_roll", duration=0.5))
+    assert e.controller.name == "attitude" and not e._has_arm
+    r = e.run()
+    assert r.status == "completed" and np.isnan(r["x_ee"]).all()
+
+
+# Small numbers of the base commit cb16bb9 (before issue 9), computed with
+# PYTHONPATH=<cb16bb9>/src: the thesis mission's first 18 s (the 150 g pick at 15 s) per
+# controller, true state; the pitch rig's first 12 s.  EE positions at t = 5, 10, 15, 18 s.
+BASE = {
+    "fbl": {"ee_xyz": [[3.6463453153, 3.6451541305, 3.6440521098],
+                       [5.0000135389, 5.0000089498, 5.0000105318],
+                       [4.9999994911, 5.0000026946, 4.9999967015],
+                       [5.0000068839, 5.0000072153, 4.9999882802]],
+            "ee_position_rms": None, "sat_rotors_s": None},
+}
+
+
+@pytest.mark.parametrize("controller", MISSION_CONTROLLERS)
+def test_results_unchanged_against_the_base_commit(controller):
+    if controller not in BASE or BASE[controller]["ee_position_rms"] is None:
+        pytest.skip("no stored numbers for this controller")
+    want = BASE[controller]
+    r = simulate(short(duration=18.0).with_controller(controller))
+    rows = [int(round(t / TC)) for t in (5.0, 10.0, 15.0, 18.0)]
+    ee = r.log[rows][:, [COL["x_ee"], COL["y_ee"], COL["z_ee"]]]
+    np.testing.assert_allclose(ee, want["ee_xyz"], rtol=0, atol=1e-6)
+    s = r.summary()
+    for got, key in ((s["errors"]["ee_position"]["rms"], "ee_position_rms"),
+                     (s["errors"]["ee_orientation"]["max"], "ee_orientation_max"),
+                     (s["events"][0]["peak_ee_position_deviation"], "pick_peak"),
+                     (s["saturation_time_s"]["rotors"], "sat_rotors_s")):
+        assert got == pytest.approx(want[key], rel=5e-5, abs=1e-12), key
