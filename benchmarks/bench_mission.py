@@ -27,8 +27,9 @@ Targets (issue 9): per sample <= 2 us with fbl; >= 2x faster than MuJoCo's RK4 s
 >= 1000x RotorPy's simulated seconds per wall second; cold start <= 15 s.
 
 Run: ``python benchmarks/bench_mission.py [--controllers fbl dflc fmrlc]
-[--rotorpy-seconds 2] [--no-rotorpy] [--no-cold]``.  Timings are best of several
-repeats (the machine is shared); no timing is asserted anywhere.
+[--rotorpy-seconds 2] [--no-rotorpy] [--no-cold] [--cold-controllers fbl]``.
+Timings are best of several repeats (the machine is shared); no timing is asserted
+anywhere.
 """
 
 from __future__ import annotations
@@ -274,6 +275,7 @@ def main() -> None:
     ap.add_argument("--rotorpy-seconds", type=float, default=2.0)
     ap.add_argument("--no-rotorpy", action="store_true")
     ap.add_argument("--no-cold", action="store_true")
+    ap.add_argument("--cold-controllers", nargs="+", default=["fbl"])
     ap.add_argument("--mujoco-steps", type=int, default=20_000)
     args = ap.parse_args()
     us = 1e6
@@ -318,7 +320,7 @@ def main() -> None:
             for c, r in rates.items():
                 print(f"  ratio quadmanip ({c}) / RotorPy: {r / rp:8.0f}x  (target >= 1000x)")
     if not args.no_cold:
-        for c in args.controllers:
+        for c in args.cold_controllers:
             wall, st = cold_start(c)
             print(f"cold start ({c}): empty NUMBA_CACHE_DIR, fresh process -> first simulated "
                   f"second: {wall:6.1f} s (status {st}; target <= 15 s)")

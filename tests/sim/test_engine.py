@@ -21,8 +21,11 @@ from quadmanip.sim.scenario import Scenario, SimSpec
 TC = 0.0018
 
 
-def short(name: str = "thesis", duration: float = 2.0, **sim) -> Scenario:
+def short(name: str = "thesis", duration: float = 2.0, controller: str | None = None,
+          **sim) -> Scenario:
     sc = load_scenario(name)
+    if controller is not None:
+        sc = sc.with_controller(controller)
     upd: dict[str, typing.Any] = {"duration": duration}
     if sim:
         upd["sim"] = sc.sim.model_copy(update=sim)
@@ -99,20 +102,46 @@ def test_the_rig_is_the_mission_loop_with_other_kinds():
 # PYTHONPATH=<cb16bb9>/src: the thesis mission's first 18 s (the 150 g pick at 15 s) per
 # controller, true state; the pitch rig's first 12 s.  EE positions at t = 5, 10, 15, 18 s.
 BASE = {
-    "fbl": {"ee_xyz": [[3.6463453153, 3.6451541305, 3.6440521098],
-                       [5.0000135389, 5.0000089498, 5.0000105318],
-                       [4.9999994911, 5.0000026946, 4.9999967015],
-                       [5.0000068839, 5.0000072153, 4.9999882802]],
-            "ee_position_rms": None, "sat_rotors_s": None},
+    "fbl": {
+        "ee_xyz": [[2.5035038287488636, 2.4568107057719835, 2.392667448644662],
+                   [4.999418307024257, 4.999646507825155, 5.000040318674222],
+                   [5.000005369059293, 5.000010308518759, 5.0000005052338565],
+                   [4.950796988735901, 4.966763057237911, 4.8550773487510845]],
+        "ee_position_rms": 0.06179097745137467,
+        "ee_orientation_max": 1.4712838605627852,
+        "pick_peak": 0.17348465497331755,
+        "sat_rotors_s": 0.0,
+    },
+    "dflc": {
+        "ee_xyz": [[2.5013481143327048, 2.44782693638326, 2.3831126257549515],
+                   [5.018076277236533, 5.008697869151397, 5.002429985349864],
+                   [5.012509161198807, 5.00254329358458, 4.988812582412655],
+                   [5.015150500604807, 5.009134858301312, 4.979284238256669]],
+        "ee_position_rms": 0.03179294245591879,
+        "ee_orientation_max": 0.08132657280143252,
+        "pick_peak": 0.05456720915359086,
+        "sat_rotors_s": 0.0,
+    },
+    "fmrlc": {
+        "ee_xyz": [[2.497965753521412, 2.452644535014634, 2.338380482243125],
+                   [5.006963812532114, 5.010028148270351, 4.9959344986404295],
+                   [4.9931244785428985, 4.997109418704204, 4.9997769764244975],
+                   [5.000001433515175, 5.002730517940221, 4.999964457456348]],
+        "ee_position_rms": 0.03609863887105167,
+        "ee_orientation_max": 0.06944082554984672,
+        "pick_peak": 0.008830995484187497,
+        "sat_rotors_s": 0.019799999999999998,
+    },
 }
+BASE_RIG_PITCH = {"band_est_deg": [-0.025501125769810142, 0.03037778071942742],
+                  "band_true_deg": [0.27734113176422526, 0.3952914098039288],
+                  "overshoot_pct": 89.01940529759298}
 
 
 @pytest.mark.parametrize("controller", MISSION_CONTROLLERS)
 def test_results_unchanged_against_the_base_commit(controller):
-    if controller not in BASE or BASE[controller]["ee_position_rms"] is None:
-        pytest.skip("no stored numbers for this controller")
     want = BASE[controller]
-    r = simulate(short(duration=18.0).with_controller(controller))
+    r = simulate(short(duration=18.0, controller=controller))
     rows = [int(round(t / TC)) for t in (5.0, 10.0, 15.0, 18.0)]
     ee = r.log[rows][:, [COL["x_ee"], COL["y_ee"], COL["z_ee"]]]
     np.testing.assert_allclose(ee, want["ee_xyz"], rtol=0, atol=1e-6)
@@ -122,3 +151,13 @@ def test_results_unchanged_against_the_base_commit(controller):
                      (s["events"][0]["peak_ee_position_deviation"], "pick_peak"),
                      (s["saturation_time_s"]["rotors"], "sat_rotors_s")):
         assert got == pytest.approx(want[key], rel=5e-5, abs=1e-12), key
+
+
+def test_rig_band_unchanged_against_the_base_commit():
+    s = simulate(short("rig_pitch", duration=12.0)).summary()
+    h = s["holds"]
+    got = {"band_est_deg": [h[0]["band_est_deg"]["min"], h[0]["band_est_deg"]["max"]],
+           "band_true_deg": [h[0]["band_true_deg"]["min"], h[0]["band_true_deg"]["max"]],
+           "overshoot_pct": h[1]["overshoot_pct"]}
+    for key, want in BASE_RIG_PITCH.items():
+        assert got[key] == pytest.approx(want, rel=5e-5), key
