@@ -39,6 +39,7 @@ import ctypes
 import glob
 import importlib.util
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -257,16 +258,20 @@ def rotorpy_rate(seconds: float) -> float | str:
     return seconds / (time.perf_counter() - t0)
 
 
-def cold_start(controller: str) -> tuple[float, str]:
-    """Wall seconds of a fresh process with an empty numba cache to the first simulated
-    second (status)."""
+def cold_start(controller: str) -> tuple[float, float, str]:
+    """Wall and CPU seconds of a fresh process with an empty numba cache to the first
+    simulated second, and its status (CPU time is the less load-dependent figure on a
+    shared machine)."""
     with tempfile.TemporaryDirectory() as cache:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
         out = subprocess.run([sys.executable, "-c", _COLD_CHILD, controller], env=env,
                              capture_output=True, text=True, check=True)
         wall = time.perf_counter() - t0
-    return wall, out.stdout.split()[-1]
+        r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
+    return wall, cpu, out.stdout.split()[-1]
 
 
 def main() -> None:
@@ -321,9 +326,9 @@ def main() -> None:
                 print(f"  ratio quadmanip ({c}) / RotorPy: {r / rp:8.0f}x  (target >= 1000x)")
     if not args.no_cold:
         for c in args.cold_controllers:
-            wall, st = cold_start(c)
+            wall, cpu, st = cold_start(c)
             print(f"cold start ({c}): empty NUMBA_CACHE_DIR, fresh process -> first simulated "
-                  f"second: {wall:6.1f} s (status {st}; target <= 15 s)")
+                  f"second: {wall:6.1f} s wall, {cpu:6.1f} s CPU (status {st}; target <= 15 s)")
         print(f"  machine load (1, 5, 15 min): {os.getloadavg()}")
 
 
