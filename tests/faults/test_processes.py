@@ -214,21 +214,29 @@ def test_ctrl_c_during_the_first_compilation(tmp_path):
     """Exit 130 (or death by SIGINT while importing), no traceback, no crash, and the
     cache left behind is usable by the next run."""
     csv = _imu_csv(tmp_path)
+    cmd = ["estimate", "attitude", csv, "-o", tmp_path / "q.csv"]
+    t0 = time.perf_counter()
+    rc, _, err = _run(["--help"])
+    t_import = time.perf_counter() - t0
+    assert rc == 0, err
+    t0 = time.perf_counter()
+    rc, _, err = _run(cmd, env=_env(NUMBA_CACHE_DIR=str(tmp_path / "cache-timing")))
+    t_full = time.perf_counter() - t0  # import + reading + compiling + estimating
+    assert rc == 0, err
     rng = np.random.default_rng(130)
     outcomes: Counter[int] = Counter()
     for i in range(max(1, RUNS // 3)):
-        cache = tmp_path / f"cache{i}"
-        env = _env(NUMBA_CACHE_DIR=str(cache))
-        p = _popen(["estimate", "attitude", csv, "-o", tmp_path / "q.csv"], env=env)
-        time.sleep(rng.uniform(1.0, 8.0))
+        env = _env(NUMBA_CACHE_DIR=str(tmp_path / f"cache{i}"))
+        p = _popen(cmd, env=env)
+        time.sleep(rng.uniform(t_import, max(t_import, 0.9 * t_full)))  # while compiling
         p.send_signal(signal.SIGINT)
         _, err = p.communicate(timeout=900)
         outcomes[p.returncode] += 1
         assert p.returncode in {0, 130, -2}, (p.returncode, err)
         assert "Traceback" not in err, err
-        rc, _, err = _run(["estimate", "attitude", csv, "-o", tmp_path / "q.csv"], env=env)
+        rc, _, err = _run(cmd, env=env)  # the cache left behind works
         assert rc == 0 and "Traceback" not in err, err
-    print(dict(outcomes))
+    print(f"import {t_import:.1f} s, full run {t_full:.1f} s:", dict(outcomes))
 
 
 def test_unwritable_numba_cache_dir_is_no_traceback(tmp_path):
