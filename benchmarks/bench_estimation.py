@@ -190,7 +190,7 @@ def cost_python(rec, n: int = 20000, repeats: int = 3) -> dict[str, float]:
     def fusion():
         for k in range(n):
             fu.update(gd[k], ag[k], mg[k])
-            fu.quaternion  # noqa: B018 (the read-back is part of the cost)
+            fu.get_quaternion()
 
     def loop():
         for k in range(n):
@@ -209,12 +209,16 @@ def fmt(r: dict[str, float]) -> str:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--no-ahrs", action="store_true", help="skip the slow ahrs anchors")
+    parser.add_argument("--cost-only", action="store_true", help="only the cost per sample")
     args = parser.parse_args()
     broad = DATA / "broad"
     trials = sorted(p.stem for p in broad.glob("*.hdf5")) if broad.is_dir() else []
     if not trials:
         print(f"BROAD data not found at {broad.resolve()}")
         return 1
+    if args.cost_only:
+        print_costs(read_recording(broad / f"{trials[0]}.hdf5", "broad"), trials[0])
+        return 0
     print("BROAD (Laidig et al., Data 6(7):72, 2021, CC BY 4.0): RMSE [deg] over 'movement'")
     print(f"{'trial':<34} {'filter':<26} {'total':>7} {'heading':>8} {'incl':>8}")
     table: dict[str, dict[str, dict[str, float]]] = {}
@@ -254,16 +258,7 @@ def main() -> int:
         print(f"{gname:<16} robust / VQF 9D mean ratio {ratio:.3f}; worst trial "
               f"robust - VQF 9D = {worst:+.3f} deg")
 
-    rec = read_recording(broad / f"{trials[0]}.hdf5", "broad")
-    print(f"\ncost per sample ({trials[0]}, {rec.t.size} samples)")
-    c = cost_compiled(rec)
-    print(f"  compiled, whole recording: dcm_run {c['dcm_run'] * 1e9:.0f} ns, vqf.offlineVQF "
-          f"{c['vqf.offlineVQF'] * 1e9:.0f} ns, ratio {c['dcm_run'] / c['vqf.offlineVQF']:.3f}")
-    p = cost_python(rec)
-    ref = p["VQF.update+getQuat9D"]
-    for label, v in p.items():
-        print(f"  from Python, per sample: {label:<30} {v * 1e6:6.3f} us  "
-              f"(/ VQF {v / ref:.3f})")
+    print_costs(read_recording(broad / f"{trials[0]}.hdf5", "broad"), trials[0])
 
     example = DATA / "fusion_example" / "sensor_data.csv"
     if example.is_file():
@@ -274,6 +269,18 @@ def main() -> int:
         d = broad_rmse(q_dcm, q_fus, skip)
         print(f"x-io Fusion example (no ground truth): DCM vs imufusion after 5 s: {fmt(d)}")
     return 0
+
+
+def print_costs(rec, name: str) -> None:
+    print(f"\ncost per sample ({name}, {rec.t.size} samples)")
+    c = cost_compiled(rec)
+    print(f"  compiled, whole recording: dcm_run {c['dcm_run'] * 1e9:.0f} ns, vqf.offlineVQF "
+          f"{c['vqf.offlineVQF'] * 1e9:.0f} ns, ratio {c['dcm_run'] / c['vqf.offlineVQF']:.3f}")
+    p = cost_python(rec)
+    ref = p["VQF.update+getQuat9D"]
+    for label, v in p.items():
+        print(f"  from Python, per sample: {label:<30} {v * 1e6:6.3f} us  "
+              f"(/ VQF {v / ref:.3f})")
 
 
 if __name__ == "__main__":

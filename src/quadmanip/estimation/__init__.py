@@ -3,6 +3,7 @@
 * :func:`estimate_attitude` / :class:`AttitudeFilter` -- DCM complementary filter
   (Premerlani & Bizard, ArduPilot ``AP_AHRS_DCM``) with exact gyro integration,
   in :mod:`~quadmanip.estimation.dcm` (numba kernels, flat state/gain layouts);
+  presets ``robust`` (default) and ``thesis`` (``preset=``);
 * :mod:`~quadmanip.estimation.altitude` -- barometer above 3 m, sonar below,
   blended with hysteresis;
 * :func:`run_estimator` / :func:`~quadmanip.estimation.navigation.nav_step` --

@@ -37,8 +37,17 @@ these project decisions (documented in ``docs/estimation.md``):
   ``omega_i_limit``; the integrator is frozen above ``spin_rate_limit``
   (ArduPilot's ``SPIN_RATE_LIMIT``), where errors are dominated by the dynamics.
 
+These are the ``thesis`` preset.  The ``robust`` preset (the default, issue 12;
+:func:`_robust_update`) keeps the structure and changes what the loops are fed: the
+specific force low-passed in the estimated inertial frame as the gravity reference
+(no normalisation, no weighting), a rest detector with a fast bias estimate at rest
+and a slow, bounded one in motion, and the magnetometer for heading only with
+norm/dip disturbance rejection (after VQF, Laidig & Seel 2023).
+
 State and gains are flat float64 arrays with the named offsets below, so the
-simulator's compiled loop can call :func:`dcm_update` directly.
+simulator's compiled loop can call :func:`dcm_update` directly;
+:func:`dcm_filter_step` is the one checked call per sample behind
+:class:`~quadmanip.estimation.attitude.AttitudeFilter`.
 """
 
 from __future__ import annotations
