@@ -134,32 +134,37 @@ def test_gyro_bias_within_0p05_deg_s_after_5_s_at_rest(seed):
             err.append(np.abs(f.gyro_bias - bias).max())
         if t[k] == pytest.approx(9.0, abs=5e-4):
             assert f.state[S_REST] == 1.0
-    # measured 0.003-0.006 deg/s over 5-10 s (seeds 0, 1)
+    # measured 0.009-0.017 deg/s over 5-10 s (seeds 0, 1)
     assert np.degrees(max(err)) < 0.05
     # in motion the bias may wander only within bias_motion_limit of the rest value
     lim = f.gains.bias_motion_limit
     assert np.abs(f.gyro_bias - bias).max() < lim + 0.05 * DEG
 
 
-def test_a_heading_error_never_shows_up_as_bias():
-    """Start 40 deg off in heading (and, later, a magnet turning the field by 30 deg):
-    the heading loop corrects the attitude but the bias stays at the gyro's."""
+def _bias_error_after_heading_errors(preset: str) -> float:
     R_true = Rotation.from_euler("ZYX", [0.4, 0.05, -0.1]).as_matrix()
     a, mg = readings(R_true)
     bias = np.array([0.1, -0.2, 0.15]) * DEG
-    f = AttitudeFilter()
+    f = AttitudeFilter(preset=preset)
     f.update(bias, a, mg, 0.0)
     Rz = Rotation.from_euler("z", 40 * DEG).as_matrix()
     f.state[S_R:S_R + 9] = (Rz @ R_true).ravel()
+    turned = Rotation.from_euler("z", 30 * DEG).as_matrix().T @ mg
     rng = np.random.default_rng(3)
     worst = 0.0
     for k in range(20000):  # 40 s at 500 Hz, the last 20 s with a turned field
-        m = mg if k < 10000 else Rotation.from_euler("z", 30 * DEG).as_matrix().T @ mg
-        g = bias + 1e-4 * rng.standard_normal(3)
-        f.update(g, a, m, 0.002)
+        f.update(bias + 1e-4 * rng.standard_normal(3), a, mg if k < 10000 else turned, 0.002)
         if k > 1000:
             worst = max(worst, float(np.abs(f.gyro_bias - bias).max()))
-    assert np.degrees(worst) < 0.01
+    return float(np.degrees(worst))
+
+
+def test_a_heading_error_never_shows_up_as_bias():
+    """Start 40 deg off in heading, later a magnet turning the field by 30 deg: the
+    heading loop corrects the attitude but the bias stays at the gyro's (measured
+    0.0002 deg/s; the thesis preset's heading integrator: 0.36 deg/s)."""
+    assert _bias_error_after_heading_errors("robust") < 0.01
+    assert _bias_error_after_heading_errors("thesis") > 0.1
 
 
 def test_magnetic_disturbance_rejected_then_recovered():
