@@ -28,8 +28,9 @@ seen).  The shipped gains are then tuned on all trials and seeds 0-2, and the he
 distribution from the folds is what ``docs/estimation.md`` reports as the expected
 error on unseen trials.
 
-Run: ``python tools/tune_attitude.py --trials 150 --out tuning.json`` (about 15 min on
-one core); ``--final-only`` skips the folds.
+Run: ``python tools/tune_attitude.py --trials 150 --out tuning.json`` (about 4 min on
+an idle core, 20 min on the shared machine; needs optuna); ``--final-only`` skips the
+folds.  The recorded run is ``tools/tune_attitude_result.json``.
 """
 
 from __future__ import annotations
@@ -212,7 +213,11 @@ def objective_value(totals: list[float]) -> float:
 
 def tune(cases: list[Case], n_trials: int, seed: int = 0) -> tuple[dict[str, float], float]:
     """TPE search over :data:`SPACE` on ``cases``; returns the best gains and objective."""
-    import optuna
+    try:
+        import optuna
+    except ImportError:
+        raise SystemExit("tools/tune_attitude.py needs optuna: pip install 'optuna>=3,<6'"
+                         ) from None
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
 
