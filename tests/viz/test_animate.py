@@ -81,12 +81,16 @@ def test_follow_keeps_body_centred(run_dir):
     run = load_run(run_dir)
     anim = Animator(run, AnimationOptions(follow=True, **SMALL))
     try:
-        img_a = anim.draw(2)
-        a = body_centroid(img_a, anim.legend_box())
+        a = body_centroid(anim.draw(2), anim.legend_box())
         b = body_centroid(anim.draw(38), anim.legend_box())
+        # a world point projects where the drawn (body-relative) scene puts it
+        ee = np.array([run.columns[c][38] for c in ("x_ee", "y_ee", "z_ee")])
+        body = anim.project(run.q()[38, :3])[0]
+        assert np.linalg.norm(anim.project(ee)[0] - body) > 5  # the arm hangs off the body
     finally:
         anim.close()
     assert np.linalg.norm(a - b) < 6.0  # the view moved with it
+    np.testing.assert_allclose(b, body, atol=4.0)
 
 
 @pytest.mark.parametrize(("args", "msg"), [

@@ -9,8 +9,9 @@ model's frames (:func:`quadmanip.export.frames.frame_poses`), the same the MCAP 
 the viewer use.
 
 Without ``follow`` the axes hold the whole flight (equal scale); the vehicle is then
-small against a 60 m mission, its marker stays visible.  With ``follow`` the axes move
-with the body, :attr:`AnimationOptions.window` metres either side.
+small against a 60 m mission, its marker stays visible.  With ``follow`` the scene is
+drawn relative to the body, :attr:`AnimationOptions.window` metres either side (axes
+``X - body``; the body's position is printed beside the time).
 
 Measured (thesis mission, 10 s clip at 30 fps, 640x480, this 2-core machine): see
 docs/visualisation.md.
@@ -150,9 +151,10 @@ class Animator:
         dpi = 100
         self.fig = plt.figure(figsize=(w / dpi, h / dpi), dpi=dpi)
         self.ax = self.fig.add_subplot(111, projection="3d")
-        self.ax.set_xlabel("X [m]")
-        self.ax.set_ylabel("Y [m]")
-        self.ax.set_zlabel("Z [m]")
+        rel = " - body" if self.opt.follow else ""
+        self.ax.set_xlabel(f"X{rel} [m]")
+        self.ax.set_ylabel(f"Y{rel} [m]")
+        self.ax.set_zlabel(f"Z{rel} [m]")
         self.fig.subplots_adjust(left=0, right=1, bottom=0, top=1)
         c = run.columns
         self.ee = np.stack([c["x_ee"], c["y_ee"], c["z_ee"]], axis=1) if run.has(
@@ -162,8 +164,12 @@ class Animator:
         self.targets = run.targets()
         self.q = run.q()
         self._background = None
+        self._off = np.zeros(3)
         self._artists()
-        if not self.opt.follow:
+        if self.opt.follow:
+            # the scene moves, not the axes: the background stays blittable
+            self._set_limits(np.zeros(3), self.opt.window)
+        else:
             self._fixed_limits()
 
     def _artists(self) -> None:
@@ -181,11 +187,12 @@ class Animator:
         self.m_ref = ax.plot([], [], [], ls="", marker="x", ms=7, mew=2, color=_REF,
                              label="EE reference")[0]
         self.l_trail = ax.plot([], [], [], color=_TRAIL, lw=1.0, label="EE trail")[0]
+        self.m_targets = None
         if len(self.targets):
             tg = self.targets
             # hollow, so the gripper and the reference stay visible on a reached target
-            ax.plot(tg[:, 0], tg[:, 1], tg[:, 2], ls="", marker="s", ms=11, mfc="none",
-                    mew=1.8, color=_TARGET, label="targets")
+            self.m_targets = ax.plot(tg[:, 0], tg[:, 1], tg[:, 2], ls="", marker="s", ms=11,
+                                     mfc="none", mew=1.8, color=_TARGET, label="targets")[0]
         self.ev = []
         q = self.q
         for ev in self.run.events:
@@ -195,7 +202,7 @@ class Animator:
             colour = _PAYLOAD if ev.kind == "pick" else "#c000c0"
             art = ax.plot([p[0]], [p[1]], [p[2]], ls="", marker=marker, ms=8, color=colour)[0]
             txt = ax.text(p[0], p[1], p[2], f" {ev.kind} {ev.t:g} s", fontsize=7, color=colour)
-            self.ev.append((ev.t, art, txt))
+            self.ev.append((ev.t, art, txt, p))
         self.txt_time = self.fig.text(0.02, 0.95, "", fontsize=9, family="monospace")
         self.fig.text(0.02, 0.91, self.run.name, fontsize=7, color="#505050")
         self.legend = ax.legend(loc="upper right", fontsize=6, framealpha=0.6, markerscale=0.7)
@@ -219,67 +226,82 @@ class Animator:
         self.ax.set_box_aspect((1, 1, 1))
 
     def draw(self, k: int) -> np.ndarray:
-        """Render sample ``k``; returns the RGB image (h, w, 3) uint8."""
+        """Render sample ``k``; returns the RGB image (h, w, 3) uint8.
+
+        With ``follow`` every point is drawn relative to the body (the axes read
+        ``X - body``), so the axes, like those of the fixed view, are drawn once.
+        """
         run, p = self.run, self.run.params
         fp = frame_poses(p, self.q[k])
         Tb = fp.world[BODY][0]
-        rot = fp.rotors_world[0]
         body = Tb[:3, 3]
+        off = body.copy() if self.opt.follow else np.zeros(3)
+        self._off = off
+
+        def put(artist, pts: np.ndarray, clip: bool = False) -> None:
+            pts = np.atleast_2d(pts) - off
+            if clip and self.opt.follow:  # 3-D axes do not clip: hide what leaves the box
+                pts = np.where(np.abs(pts).max(axis=1, keepdims=True) > self.opt.window,
+                               np.nan, pts)
+            artist.set_data_3d(pts[:, 0], pts[:, 1], pts[:, 2])
+
+        rot = fp.rotors_world[0]
         for i, (a, b) in enumerate(((0, 2), (1, 3))):
-            seg = np.stack([rot[a], rot[b]])
-            self.l_arms[i].set_data_3d(seg[:, 0], seg[:, 1], seg[:, 2])
+            put(self.l_arms[i], np.stack([rot[a], rot[b]]))
         ang = np.linspace(0, 2 * np.pi, 25)
         r = 0.4 * p.body.d
         circle = np.stack([r * np.cos(ang), r * np.sin(ang), np.zeros_like(ang)], axis=1)
         circle_w = circle @ Tb[:3, :3].T
         for i in range(4):
-            c = rot[i] + circle_w
-            self.l_rotors[i].set_data_3d(c[:, 0], c[:, 1], c[:, 2])
+            put(self.l_rotors[i], rot[i] + circle_w)
         j1 = fp.world[LINK1][0, :3, 3]
         j2 = fp.world[LINK2][0, :3, 3]
         ee = fp.world[END_EFFECTOR][0, :3, 3]
-        self.l_link0.set_data_3d([body[0], j1[0]], [body[1], j1[1]], [body[2], j1[2]])
-        chain = np.stack([j1, j2, ee])
-        self.l_links.set_data_3d(chain[:, 0], chain[:, 1], chain[:, 2])
-        self.m_body.set_data_3d([body[0]], [body[1]], [body[2]])
-        self.m_grip.set_data_3d([ee[0]], [ee[1]], [ee[2]])
+        put(self.l_link0, np.stack([body, j1]))
+        put(self.l_links, np.stack([j1, j2, ee]))
+        put(self.m_body, body)
+        put(self.m_grip, ee)
         carried = run.columns.get("payload_mass")
         if carried is not None and carried[k] > 0:
-            self.m_payload.set_data_3d([ee[0]], [ee[1]], [ee[2]])
+            put(self.m_payload, ee)
         else:
             self.m_payload.set_data_3d([], [], [])
         if self.ref is not None:
-            rf = self.ref[k]
-            self.m_ref.set_data_3d([rf[0]], [rf[1]], [rf[2]])
+            put(self.m_ref, self.ref[k])
         t = float(run.t[k])
         if self.ee is not None:
-            k0 = run.index_at(t - self.opt.trail)
-            tr = self.ee[k0:k + 1]
-            self.l_trail.set_data_3d(tr[:, 0], tr[:, 1], tr[:, 2])
-        for t_ev, art, txt in self.ev:
+            put(self.l_trail, self.ee[run.index_at(t - self.opt.trail):k + 1], clip=True)
+        if self.opt.follow and self.m_targets is not None:
+            put(self.m_targets, self.targets[:, :3], clip=True)
+        for t_ev, art, txt, pos in self.ev:
             art.set_visible(t >= t_ev)
             txt.set_visible(t >= t_ev)
-        self.txt_time.set_text(f"t = {t:7.2f} s")
-        canvas = self.fig.canvas
+            if self.opt.follow:
+                put(art, pos, clip=True)
+                inside = bool(np.abs(pos - off).max() <= self.opt.window)
+                txt.set_visible(t >= t_ev and inside)
+                txt.set_position_3d(tuple(pos - off))
+        label = f"t = {t:7.2f} s"
         if self.opt.follow:
-            self._set_limits(body, self.opt.window)
-            canvas.draw()
-        else:
-            self._blit()
-        return np.asarray(canvas.buffer_rgba())[..., :3].copy()
+            label += f"   body {body[0]:.2f}, {body[1]:.2f}, {body[2]:.2f} m"
+        self.txt_time.set_text(label)
+        self._blit()
+        return np.asarray(self.fig.canvas.buffer_rgba())[..., :3].copy()
 
     def _dynamic(self) -> list:
         # drawing order of the blitted frame: trail under the arm, body marker on top
         arts = [self.l_trail, *self.l_rotors, *self.l_arms, self.l_link0, self.l_links,
                 self.m_grip, self.m_payload, self.m_ref, self.m_body]
-        for _, art, txt in self.ev:
+        if self.opt.follow and self.m_targets is not None:
+            arts.insert(0, self.m_targets)  # they move in the followed view
+        for _, art, txt, _ in self.ev:
             arts += [art, txt]
         return arts
 
     def _blit(self) -> None:
-        """Fixed view: the axes, grid, targets and legend are drawn once and copied; each
-        frame draws only the moving artists (measured: 3-5x faster than a full draw, the
-        legend's text alone was a third of it)."""
+        """The axes, grid, (fixed view: targets) and legend are drawn once and copied; each
+        frame draws only the moving artists (measured 31 vs 254 ms per 640x480 frame under
+        load; the legend's text alone was a third of a full draw)."""
         canvas = self.fig.canvas
         if self._background is None:
             dyn = self._dynamic() + [self.txt_time]
@@ -301,7 +323,7 @@ class Animator:
         drawn view."""
         from mpl_toolkits.mplot3d import proj3d
 
-        pts = np.atleast_2d(points)
+        pts = np.atleast_2d(points) - self._off
         x, y, _ = proj3d.proj_transform(pts[:, 0], pts[:, 1], pts[:, 2], self.ax.get_proj())
         disp = self.ax.transData.transform(np.stack([x, y], axis=1))
         h = self.fig.canvas.get_width_height()[1]
