@@ -75,6 +75,9 @@ app.command("view")(view_cmd)
 from .sweep import sweep_cmd  # noqa: E402
 
 app.command("sweep")(sweep_cmd)
+from .devices import devices_cmd  # noqa: E402
+
+app.command("devices")(devices_cmd)
 # --- end of subcommand registrations ---
 
 err_console = Console(stderr=True, soft_wrap=True)  # one-line errors stay one line

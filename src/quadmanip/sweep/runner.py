@@ -25,13 +25,13 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from .._atomic import atomic_path, write_text_atomic
 from ..errors import InputError
 from .backends import BackendOptions, Chunk, make_backend
 from .spec import Run, runs_digest
@@ -72,8 +72,10 @@ def _row(index: int, sc_data: dict[str, Any]) -> dict[str, Any]:
     except Exception as exc:  # noqa: BLE001 - a run's failure is recorded, the sweep goes on
         return {"run": index, "status": "error",
                 "message": " ".join(f"{type(exc).__name__}: {exc}".split())}
+    # from the simulated time, not the log's rows (a decimated log has fewer)
+    steps = int(round(float(s.get("sim_time_s", 0.0)) / sc.sim.step))
     row: dict[str, Any] = {"run": index, "status": res.status, "message": res.message,
-                           "vehicle_steps": int(res.log.shape[0] * sc.sim.substeps)}
+                           "vehicle_steps": steps}
     row.update({k: v for k, v in flatten(s).items() if k not in ("status", "message")})
     for what in ("position", "orientation"):
         vals = [h[f"ee_{what}_error_max"] for h in s.get("holds", [])]
@@ -101,9 +103,8 @@ class SweepOutcome:
 
 
 def _atomic_parquet(df: Any, path: Path) -> None:
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    df.to_parquet(tmp, index=False, engine="pyarrow")
-    os.replace(tmp, path)
+    with atomic_path(path) as tmp:
+        df.to_parquet(tmp, index=False, engine="pyarrow")
 
 
 def _cell_value(v: Any) -> Any:
@@ -178,9 +179,7 @@ def run_sweep(runs: Sequence[Run], out_dir: str | Path, *, backend: str = "inpro
     todo = [c for c in chunks if c[0] not in done]
     be = make_backend(backend, BackendOptions(workers=workers, scheduler=scheduler))
     chunk_dir.mkdir(parents=True, exist_ok=True)
-    tmp = mpath.with_name(f".{_MANIFEST}.tmp-{os.getpid()}")
-    tmp.write_text(json.dumps(manifest, indent=2) + "\n")
-    os.replace(tmp, mpath)
+    write_text_atomic(mpath, json.dumps(manifest, indent=2) + "\n")
     by_index = {r.index: r for r in runs}
     n_done = sum(len(c[1]) for c in chunks if c[0] in done)
     n_resumed = n_done
