@@ -3,9 +3,10 @@
 A backend takes chunks of runs (``(run index, scenario as a dict)`` pairs) and yields
 ``(chunk id, rows)`` as chunks finish, in any order; the rows are the same whatever
 the backend and the number of workers (each run is a deterministic function of its
-scenario).  The in-process backend is where the compiled batch
-(``quadmanip.sim.simulate_batch``, issue 10 item 1) drops in: register it under a
-name in :data:`BACKENDS`.
+scenario).  The compiled batch (``quadmanip.sim.simulate_batch``, issue 10 item 1,
+after the engine rework) drops in as one more entry of :data:`BACKENDS` whose chunk
+function flies a chunk's scenarios in one call and builds each row with
+:func:`quadmanip.sweep.runner.summary_row` (the same row layout).
 
 Dask: ``dask scheduler`` on one machine (port 8786), ``dask worker tcp://HOST:8786
 --nworkers K --nthreads 1`` on each machine with quadmanip installed, then
@@ -105,7 +106,7 @@ class DaskBackend:
         self.cluster = None
         if opts.scheduler is None:
             self.cluster = LocalCluster(n_workers=opts.workers, threads_per_worker=1,
-                                        processes=True, dashboard_address=None)
+                                        processes=True, dashboard_address=":0")  # any free port
             self.client = Client(self.cluster)
         else:
             try:

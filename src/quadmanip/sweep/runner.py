@@ -36,7 +36,8 @@ from ..errors import InputError
 from .backends import BackendOptions, Chunk, make_backend
 from .spec import Run, runs_digest
 
-__all__ = ["MACHINE_DEPENDENT", "SweepOutcome", "collect", "flatten", "run_rows", "run_sweep"]
+__all__ = ["MACHINE_DEPENDENT", "SweepOutcome", "collect", "flatten", "run_rows", "run_sweep",
+           "summary_row"]
 
 #: Summary figures that depend on the machine, not on the run.
 MACHINE_DEPENDENT: tuple[str, ...] = ("wall_time_s", "realtime_factor")
@@ -61,26 +62,33 @@ def flatten(d: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     return out
 
 
-def _row(index: int, sc_data: dict[str, Any]) -> dict[str, Any]:
-    from ..sim import simulate
-    from ..sim.scenario import Scenario
-
-    try:
-        sc = Scenario.model_validate(sc_data)
-        res = simulate(sc)
-        s = res.summary()
-    except Exception as exc:  # noqa: BLE001 - a run's failure is recorded, the sweep goes on
-        return {"run": index, "status": "error",
-                "message": " ".join(f"{type(exc).__name__}: {exc}".split())}
+def summary_row(index: int, summary: Mapping[str, Any], step: float) -> dict[str, Any]:
+    """The row of run ``index`` from its ``summary.json`` dictionary (``step``: the RK4
+    step [s], for ``vehicle_steps``).  One place for a row's layout, whichever way the
+    run was flown (``simulate()`` here; a compiled batch later)."""
+    s = summary
     # from the simulated time, not the log's rows (a decimated log has fewer)
-    steps = int(round(float(s.get("sim_time_s", 0.0)) / sc.sim.step))
-    row: dict[str, Any] = {"run": index, "status": res.status, "message": res.message,
+    steps = int(round(float(s.get("sim_time_s", 0.0)) / step))
+    row: dict[str, Any] = {"run": index, "status": s["status"], "message": s["message"],
                            "vehicle_steps": steps}
     row.update({k: v for k, v in flatten(s).items() if k not in ("status", "message")})
     for what in ("position", "orientation"):
         vals = [h[f"ee_{what}_error_max"] for h in s.get("holds", [])]
         row[f"worst_hold.ee_{what}_error_max"] = max(vals) if vals else math.nan
     return row
+
+
+def _row(index: int, sc_data: dict[str, Any]) -> dict[str, Any]:
+    from ..sim import simulate
+    from ..sim.scenario import Scenario
+
+    try:
+        sc = Scenario.model_validate(sc_data)
+        s = simulate(sc).summary()
+    except Exception as exc:  # noqa: BLE001 - a run's failure is recorded, the sweep goes on
+        return {"run": index, "status": "error",
+                "message": " ".join(f"{type(exc).__name__}: {exc}".split())}
+    return summary_row(index, s, sc.sim.step)
 
 
 def run_rows(runs: list[tuple[int, dict[str, Any]]]) -> list[dict[str, Any]]:
