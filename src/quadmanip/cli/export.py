@@ -9,8 +9,8 @@ import typer
 from rich.console import Console
 from rich.markup import escape
 
-from .._atomic import check_writable
 from .._validate import scalar
+from ..atomic import check_output
 from ..errors import InputError
 from ..params import NAMED_SETS, load_params
 
@@ -32,8 +32,28 @@ def export_model_cmd(
     if fmt not in FORMATS:
         raise InputError(f"--format {fmt!r}: allowed values are {', '.join(FORMATS)}")
     scalar("--payload-mass", payload_mass, lo=0.0)
-    check_writable(output)
+    check_output(output, inputs=[params], what="-o")
     p = load_params(params)
     path = write_model(output, p, fmt, payload_mass)
     console.print(f"wrote {escape(str(path))} ({fmt}, {path.stat().st_size} bytes, "
                   f"payload {payload_mass:g} kg)")
+
+
+def export_log_cmd(
+    run_dir: Annotated[Path, typer.Argument(help="run folder written by quadmanip simulate")],
+    fmt: Annotated[str, typer.Option("--format", help="mcap (Foxglove, PlotJuggler) or parquet")],
+    output: Annotated[Path, typer.Option("-o", "--output", help="file to write")],
+    params: Annotated[str | None, typer.Option(
+        "--params", help="parameters the run was flown with (TOML file or "
+        f"{', '.join(NAMED_SETS)}; default: from summary.json's scenario, else thesis)")] = None,
+) -> None:
+    """Write an existing run as MCAP (Foxglove schemas: transforms, scene, signals) or
+    Parquet (the columns of timeseries.csv)."""
+    from ..logs import export_log, load_run, require_format
+
+    require_format(fmt)
+    check_output(output, inputs=[run_dir / "timeseries.csv"], what="-o")
+    run = load_run(run_dir, params)
+    path = export_log(run, fmt, output)
+    console.print(f"wrote {escape(str(path))} ({fmt}, {run.n} samples, "
+                  f"{path.stat().st_size / 1e6:.1f} MB; parameters: {escape(run.params_source)})")

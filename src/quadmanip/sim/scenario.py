@@ -51,6 +51,8 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from .._fields import Count, Real
 from .._validate import parse_toml, read_text, validation_message
+from ..allocation import ROTOR_MODELS
+from ..control.registry import MISSION_CONTROLLERS as _CONTROLLER_NAMES
 from ..errors import InputError, QuadmanipWarning
 from ..params import NAMED_SETS, SystemParams, load_params, with_overrides
 from ..sensors import (
@@ -87,7 +89,6 @@ BUILTIN_SCENARIOS: tuple[str, ...] = ("thesis", "thesis_dcm", "rig_roll", "rig_p
                                       "rig_yaw")
 
 
-_CONTROLLER_NAMES = ("fbl", "dflc", "fmrlc")
 
 
 class ScenarioError(InputError):
@@ -158,7 +159,9 @@ class SimSpec(BaseModel):
     step: Real = Field(1.8e-3, gt=0, le=0.1, description="RK4 step, s")
     control_period: Real = Field(1.8e-3, gt=0, le=1.0,
                                   description="s (the thesis's on-board loop: 1.8 ms)")
-    rotor_model: Literal["omega", "pwm"] = "omega"
+    rotor_model: Literal[tuple(ROTOR_MODELS)] = "omega"  # type: ignore[valid-type]
+    log_every: Count = Field(1, ge=1, description="store every n-th control sample in the "
+                             "log and timeseries.csv (summary figures use every sample)")
     max_tilt: Real = Field(1.5, gt=0, le=1.57, description="guard on |phi|, |theta|, rad")
     max_position: Real = Field(1e4, gt=0, description="guard on |X|, |Y|, |Z|, m")
     max_speed: Real = Field(1e3, gt=0, description="guard on |velocity|, m/s")
@@ -249,7 +252,7 @@ class Scenario(BaseModel):
     model_config = _CFG
     name: str = Field(min_length=1)
     duration: Real = Field(gt=0, le=1e5, description="s")
-    controller: Literal["fbl", "dflc", "fmrlc"] = "fbl"
+    controller: Literal[_CONTROLLER_NAMES] = "fbl"  # type: ignore[valid-type]
     target: tuple[TargetSpec, ...] = ()
     payload: tuple[PayloadSpec, ...] = ()
     initial: InitialSpec = Field(default_factory=InitialSpec)
@@ -420,13 +423,16 @@ def _validate(data: dict[str, Any], origin: str) -> Scenario:
         raise ScenarioError(f"invalid scenario {origin}: {validation_message(err)}") from None
 
 
-def load_scenario(source: str | Path) -> Scenario:
-    """Load a scenario from a TOML file or a built-in name (``"thesis"``).
+def scenario_data(source: str | Path) -> tuple[dict[str, Any], str]:
+    """The TOML tables of a scenario file or built-in name, and its origin for messages.
+
+    A UTF-8 BOM is dropped, a binary file is named as such, and a relative ``[params]
+    file`` is resolved against the scenario's folder.  Shared by :func:`load_scenario`
+    and the sweep reader (which strips its ``[sweep]`` table first).
 
     Raises
     ------
     ScenarioError
-        Missing file, TOML syntax error, or an invalid key or value.
     """
     if isinstance(source, str) and source in BUILTIN_SCENARIOS:
         text = resources.files("quadmanip").joinpath("data", "scenarios",
@@ -448,10 +454,28 @@ def load_scenario(source: str | Path) -> Scenario:
         raise ScenarioError(str(err)) from None
     if not isinstance(source, str) or source not in BUILTIN_SCENARIOS:
         _resolve_params_file(data, Path(source).parent)
+    return data, origin
+
+
+def scenario_from_data(data: dict[str, Any], origin: str) -> Scenario:
+    """Validate a scenario's tables; warn (:class:`~quadmanip.errors.QuadmanipWarning`)
+    about tables the run will not use."""
     sc = _validate(data, origin)
     for note in sc.unused_tables():
-        warnings.warn(f"{origin}: {note}", QuadmanipWarning, stacklevel=2)
+        warnings.warn(f"{origin}: {note}", QuadmanipWarning, stacklevel=3)
     return sc
+
+
+def load_scenario(source: str | Path) -> Scenario:
+    """Load a scenario from a TOML file or a built-in name (``"thesis"``).
+
+    Raises
+    ------
+    ScenarioError
+        Missing, binary or non-UTF-8 file, TOML syntax error, or invalid keys and
+        values (all of them, on one line).
+    """
+    return scenario_from_data(*scenario_data(source))
 
 
 def _resolve_params_file(data: dict[str, Any], folder: Path) -> None:

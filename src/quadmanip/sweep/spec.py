@@ -39,21 +39,20 @@ import json
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .._validate import parse_toml, read_text
 from ..errors import InputError
 from ..sim import prepare
 from ..sim.scenario import (
     BUILTIN_SCENARIOS,
     Scenario,
     ScenarioError,
-    _resolve_params_file,
     _validate,
+    scenario_data,
+    scenario_from_data,
 )
 
 __all__ = ["DISTRIBUTIONS", "PARAM_SECTIONS", "Run", "SweepError", "SweepSpec",
@@ -347,19 +346,8 @@ def _check_value(base: Scenario, key: str, value: Any, what: str) -> None:
 
 
 def _read(source: str | Path) -> tuple[dict[str, Any], str]:
-    """The TOML mapping of a scenario file (read and parsed as :func:`load_scenario`
-    does, a relative ``[params] file`` resolved beside it) and its origin."""
-    if isinstance(source, str) and source in BUILTIN_SCENARIOS:
-        text = resources.files("quadmanip").joinpath("data", "scenarios",
-                                                    f"{source}.toml").read_text("utf-8")
-        return parse_toml(text, f"built-in {source!r}"), f"built-in {source!r}"
-    path = Path(source)
-    if not path.is_file():
-        raise SweepError(f"scenario {str(source)!r}: no such file, and not a built-in "
-                         f"scenario (allowed: {', '.join(BUILTIN_SCENARIOS)})")
-    data = parse_toml(read_text(path, what="scenario"), str(path))
-    _resolve_params_file(data, path.parent)
-    return data, str(path)
+    # the scenario reader's checks (BOM, binary file, [params] file beside the scenario)
+    return scenario_data(source)
 
 
 def load_sweep(source: str | Path, n: int | None = None, seed: int | None = None
@@ -378,7 +366,7 @@ def load_base(source: str | Path) -> tuple[Scenario, bool]:
         return load_scenario(source), False
     data, origin = _read(source)
     had = data.pop("sweep", None) is not None
-    return _validate(data, origin), had
+    return scenario_from_data(data, origin), had
 
 
 def runs_digest(runs: Sequence[Run]) -> str:
