@@ -40,14 +40,11 @@ def test_estimate_layout_and_accuracy(flight):
     for k in (IX, IY):
         e = out.x_hat[late, k] - np.interp(out.t[late], t, q[:, k])
         # GPS: 2.5 m per axis at 1 Hz (raw fixes 2.7 m rms here), position only (these
-        # streams carry no GPS velocity); measured 3.1-4.1 m rms (seeds 42, 1; thesis
-        # preset 2.5-3.1): the 0.4 m/s^2 centripetal acceleration, turning with a 31 s
-        # period, tilts the gravity-only estimate (~a/g); the robust preset averages the
-        # specific force over 3 s, the thesis preset's loop over ~10 s, so here it tilts
-        # more (inclination 1.85 against 1.2-1.35 deg), which biases the
-        # accelerometer-driven prediction (with GPS velocity the attitude is aided:
-        # tests/estimation/test_gps_aided.py)
-        assert np.sqrt(np.mean(e**2)) < 4.5
+        # streams carry no GPS velocity); measured 1.8-2.8 m rms (seeds 42, 1, 2): the
+        # 0.4 m/s^2 horizontal acceleration tilts the gravity-only DCM estimate (~a/g),
+        # which biases the accelerometer-driven prediction (with GPS velocity the
+        # attitude is aided: tests/estimation/test_gps_aided.py)
+        assert np.sqrt(np.mean(e**2)) < 3.0
     vz = np.interp(out.t, t, v[:, IZ])
     # measured 0.03-0.05 m/s rms (the altitude filter estimates the accelerometer bias)
     assert np.sqrt(np.mean((out.x_hat[late, XV + IZ] - vz[late]) ** 2)) < 0.08

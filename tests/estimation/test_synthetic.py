@@ -7,6 +7,8 @@ import pytest
 from truth import euler_rates_to_body, rotation_history
 
 from quadmanip.estimation import (
+    DcmGains,
+    NavGains,
     broad_errors,
     estimate_attitude,
     euler_to_quat,
@@ -72,14 +74,11 @@ def test_datasheet_noise_recovers_the_attitude(truth, seed):
     tot, head, incl = _errors_deg(out.t, out.quaternion, t, q)
     late = out.t > 10.0
     rms = float(np.sqrt(np.mean(tot[late] ** 2)))
-    # measured (seeds 0, 1, 2), robust preset: 0.49-0.81 deg rms, max 0.74-1.27 deg
-    # (inclination 0.24-0.42); thesis preset 0.43-0.51 rms.  This history never rests, so
-    # the robust preset never learns the ITG3205's turn-on bias (0.1 deg/s per axis): the
-    # z part holds a heading error b_z / kp_yaw (~1.4 deg at 0.1 deg/s), which the thesis
-    # preset's heading integrator absorbs (it would absorb a heading error as bias too;
-    # test_robust.py).  The simulator's mission starts with 10 s on the pad.
-    assert rms < 1.0
-    assert tot[late].max() < 1.6
+    # measured (seeds 0, 1, 2): 0.43-0.51 deg rms, max 0.77-0.99 deg; the accelerometer's
+    # residual bias (10 mg per axis ~ 0.6 deg of tilt) dominates, the ITG3205's turn-on
+    # bias is absorbed by the integrators
+    assert rms < 0.8
+    assert tot[late].max() < 1.5
     # hover at 1 m, but tilts up to 34 deg put the ground outside the sonar's beam most
     # of the time: the altitude rests on the barometer (0.25 m noise, drifting 1 cm/rt(s))
     assert np.nanmean(np.abs(out.x_hat[late, IZ] - 1.0)) < 0.3
@@ -89,6 +88,8 @@ def test_estimate_attitude_on_simulated_imu_matches_run_estimator(truth):
     """Same kernel: with the magnetometer resampled to the IMU clock both agree closely."""
     t, q, v, vd = truth
     s = simulate_sensors(t, q, v, vd, SensorSuite().noiseless(), rng=np.random.default_rng(0))
-    q1 = estimate_attitude(s.t_imu, s.gyro, s.accel)
-    out = run_estimator(s.__class__(**{**s.__dict__, "t_mag": s.t_mag[:0], "mag": s.mag[:0]}))
-    np.testing.assert_allclose(out.quaternion, q1, atol=1e-12)
+    no_mag = s.__class__(**{**s.__dict__, "t_mag": s.t_mag[:0], "mag": s.mag[:0]})
+    for preset in ("robust", "thesis"):  # estimate_attitude's default, the flight default
+        q1 = estimate_attitude(s.t_imu, s.gyro, s.accel, preset=preset)
+        out = run_estimator(no_mag, gains=NavGains(attitude=DcmGains(preset=preset)))
+        np.testing.assert_allclose(out.quaternion, q1, atol=1e-12)

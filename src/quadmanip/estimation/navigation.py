@@ -56,7 +56,7 @@ from typing import Any
 
 import numpy as np
 from numba import njit
-from pydantic import BaseModel, ConfigDict
+from pydantic import BaseModel, ConfigDict, model_validator
 
 from ..errors import InputError
 from ..state import IPHI, IPSI, ITHETA, IX, IY, IZ, NX, XV
@@ -214,11 +214,24 @@ class NavGains(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
-    attitude: DcmGains = DcmGains()
+    #: the thesis preset in flight for now: the robust preset's rest detector (VQF's
+    #: 2 deg/s) takes a slow rotation below it for rest and learns it as bias -- the
+    #: rigs' slow yaw and the noiseless flight test (tests/sim) fail; on the thesis
+    #: mission itself it flies better (docs/estimation.md).  Select it with
+    #: ``[estimator_gains] attitude = { preset = "robust" }``.
+    attitude: DcmGains = DcmGains(preset="thesis")
     altitude: AltitudeGains = AltitudeGains()
     horizontal: HorizontalGains = HorizontalGains()
     mag_timeout: float = _g(0.1, unit="s", gt=0, le=10, source="assumed (7 HMC5883L periods)",
                             description="a held magnetometer sample is used at most this long")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _attitude_preset(cls, data: Any) -> Any:
+        """An ``attitude`` table without ``preset`` overrides the flight default (thesis)."""
+        if isinstance(data, dict) and isinstance(data.get("attitude"), dict):
+            data = {**data, "attitude": {"preset": "thesis", **data["attitude"]}}
+        return data
 
     def to_array(self) -> np.ndarray:
         """The flat nav gains vector (layout ``NG_*``)."""
