@@ -113,3 +113,19 @@ def test_cli_missions(tmp_path, capsys):
     assert (out / "summary.md").read_text().startswith("# sweep missions-2-seed4-fbl")
     text = capsys.readouterr().out
     assert "vehicle-steps/s" in text
+
+
+def test_decimated_time_series_with_a_run_column(runs, tmp_path):
+    from quadmanip.sim.columns import CSV_COLUMNS
+
+    run_sweep(runs[:3], tmp_path, chunk_size=2, timeseries_every=50)
+    ts = pd.read_parquet(tmp_path / "timeseries")
+    assert list(ts.columns) == ["run", *CSV_COLUMNS]
+    assert sorted(set(ts["run"])) == [0, 1, 2]
+    for i in (0, 2):
+        res = simulate(runs[i].scenario)
+        got = ts[ts["run"] == i].sort_values("t")
+        np.testing.assert_array_equal(got["t"].to_numpy(), res["t"][::50])
+        np.testing.assert_array_equal(got["x_ee"].to_numpy(), res["x_ee"][::50])
+    with pytest.raises(Exception, match="--timeseries"):
+        run_sweep(runs[:3], tmp_path, chunk_size=2, resume=True)

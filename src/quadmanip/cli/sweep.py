@@ -79,6 +79,9 @@ def sweep_cmd(
     resume: Annotated[bool, typer.Option("--resume", help="continue the sweep in --out")
                       ] = False,
     chunk_size: Annotated[int, typer.Option(help="runs per task")] = 4,
+    timeseries: Annotated[int | None, typer.Option(
+        help="also write DIR/timeseries/ (Parquet, a run column): every N-th logged "
+             "sample of the timeseries.csv columns")] = None,
     no_plots: Annotated[bool, typer.Option("--no-plots", help="skip the figures")] = False,
 ) -> None:
     """Run a sweep (grid, random samples, sensor seeds) or N random missions; write
@@ -97,6 +100,8 @@ def sweep_cmd(
                          f"{', '.join(CONTROLLERS)}")
     if estimator is not None and estimator not in ("none", "dcm"):
         raise InputError(f"--estimator {estimator!r}: allowed values are none, dcm")
+    if timeseries is not None and timeseries < 1:
+        raise InputError(f"--timeseries {timeseries}: must be >= 1 (every N-th logged sample)")
     if workers < 1:
         raise InputError(f"--workers {workers}: must be >= 1")
     if scheduler is not None and backend not in (None, "dask"):
@@ -128,6 +133,7 @@ def sweep_cmd(
     try:
         res = run_sweep(runs, out_dir, backend=be, workers=workers, scheduler=scheduler,
                         chunk_size=chunk_size, resume=resume, origin=str(scenario or name),
+                        timeseries_every=timeseries or 0,
                         progress=bar)
     finally:
         bar.close()
@@ -136,7 +142,8 @@ def sweep_cmd(
     df = pd.read_parquet(res.runs_path)
     md = summary_markdown(df, keys, title=f"sweep {name}")
     write_text_atomic(out_dir / "summary.md", md + "\n")
-    files = [res.runs_path, out_dir / "summary.md"]
+    files = [res.runs_path, out_dir / "summary.md"] + (
+        [out_dir / "timeseries"] if timeseries else [])
     if not no_plots:
         files += plot_runs(df, keys, out_dir)
     console.print(md, markup=False)

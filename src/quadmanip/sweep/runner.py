@@ -28,8 +28,11 @@ import math
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from .._atomic import atomic_path, write_text_atomic
 from ..errors import InputError
@@ -78,23 +81,50 @@ def summary_row(index: int, summary: Mapping[str, Any], step: float) -> dict[str
     return row
 
 
-def _row(index: int, sc_data: dict[str, Any]) -> dict[str, Any]:
+#: Key of a row that carries its decimated time series from a worker to the parent.
+_SERIES = "_series"
+
+
+def _row(index: int, sc_data: dict[str, Any], every: int = 0) -> dict[str, Any]:
     from ..sim import simulate
+    from ..sim.columns import CSV_COLUMNS
     from ..sim.scenario import Scenario
 
     try:
         sc = Scenario.model_validate(sc_data)
-        s = simulate(sc).summary()
+        res = simulate(sc)
+        s = res.summary()
     except Exception as exc:  # noqa: BLE001 - a run's failure is recorded, the sweep goes on
         return {"run": index, "status": "error",
                 "message": " ".join(f"{type(exc).__name__}: {exc}".split())}
-    return summary_row(index, s, sc.sim.step)
+    row = summary_row(index, s, sc.sim.step)
+    if every:
+        # the columns of timeseries.csv (export-log --format parquet), every n-th row
+        row[_SERIES] = {c: np.ascontiguousarray(res[c][::every]) for c in CSV_COLUMNS}
+    return row
 
 
-def run_rows(runs: list[tuple[int, dict[str, Any]]]) -> list[dict[str, Any]]:
+def run_rows(runs: list[tuple[int, dict[str, Any]]], timeseries_every: int = 0
+             ) -> list[dict[str, Any]]:
     """The rows of a chunk of runs ``(index, scenario.model_dump())`` (the function the
-    backends ship to their workers)."""
-    return [_row(i, d) for i, d in runs]
+    backends ship to their workers); with ``timeseries_every = n > 0`` each row also
+    carries every n-th logged sample of the timeseries.csv columns."""
+    return [_row(i, d, timeseries_every) for i, d in runs]
+
+
+def _write_series(rows: list[dict[str, Any]], path: Path, origin: str, every: int) -> None:
+    """One Parquet file of the chunk's time series (``run`` column first), with the
+    viz-export writer and schema (``quadmanip.logs.write_timeseries_parquet``)."""
+    from ..logs import write_timeseries_parquet
+
+    parts = [(r["run"], r.pop(_SERIES)) for r in rows if _SERIES in r]
+    if not parts:
+        return
+    names = list(parts[0][1])
+    cols = {n: np.concatenate([p[n] for _, p in parts]) for n in names}
+    run = np.concatenate([np.full(len(p[names[0]]), i, dtype=np.int64) for i, p in parts])
+    write_timeseries_parquet(path, cols, run=run,
+                             metadata={"sweep": origin, "every_nth_logged_sample": every})
 
 
 @dataclass(frozen=True)
@@ -127,7 +157,7 @@ def _frame(rows: list[dict[str, Any]]) -> Any:
 
 def run_sweep(runs: Sequence[Run], out_dir: str | Path, *, backend: str = "inprocess",
               workers: int = 1, scheduler: str | None = None, chunk_size: int = 4,
-              resume: bool = False, origin: str = "",
+              resume: bool = False, origin: str = "", timeseries_every: int = 0,
               progress: Callable[[int, int, int, float], None] | None = None,
               ) -> SweepOutcome:
     """Run every run (chunks of ``chunk_size``) on ``backend`` and write the results.
@@ -145,6 +175,10 @@ def run_sweep(runs: Sequence[Run], out_dir: str | Path, *, backend: str = "inpro
         A Dask scheduler address (backend "dask").
     resume : bool
         Continue the sweep already in ``out_dir`` (same runs required).
+    timeseries_every : int
+        0: no time series; n > 0: ``DIR/timeseries/chunk-*.parquet`` (a Parquet
+        dataset: ``pandas.read_parquet("DIR/timeseries")``) with a ``run`` column and
+        the timeseries.csv columns at every n-th logged sample.
     progress : callable, optional
         ``progress(runs_done, n_runs, vehicle_steps_this_call, elapsed_s)`` after each
         chunk.
@@ -161,10 +195,14 @@ def run_sweep(runs: Sequence[Run], out_dir: str | Path, *, backend: str = "inpro
         raise InputError("sweep: no runs")
     if isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1:
         raise InputError(f"--chunk-size {chunk_size!r}: must be an integer >= 1")
+    if (isinstance(timeseries_every, bool) or not isinstance(timeseries_every, int)
+            or timeseries_every < 0):
+        raise InputError(f"--timeseries {timeseries_every!r}: must be an integer >= 1 (every "
+                         "n-th logged sample)")
     out = Path(out_dir)
     chunk_dir = out / "chunks"
     manifest = {"format": 1, "origin": origin, "n_runs": len(runs), "chunk_size": chunk_size,
-                "digest": runs_digest(runs)}
+                "digest": runs_digest(runs), "timeseries_every": timeseries_every}
     mpath = out / _MANIFEST
     if mpath.is_file():
         old = json.loads(mpath.read_text())
@@ -175,6 +213,10 @@ def run_sweep(runs: Sequence[Run], out_dir: str | Path, *, backend: str = "inpro
             raise InputError(f"--resume: the sweep in {str(out)!r} has other runs "
                              f"({old.get('n_runs')} runs from {old.get('origin')!r}); choose "
                              "another --out")
+        if old.get("timeseries_every", 0) != timeseries_every:
+            raise InputError(f"--resume: the sweep in {str(out)!r} was started with "
+                             f"--timeseries {old.get('timeseries_every', 0)} (got "
+                             f"{timeseries_every}): resume it with the same option")
         chunk_size = int(old["chunk_size"])
         manifest["chunk_size"] = chunk_size
     elif resume:
@@ -187,6 +229,10 @@ def run_sweep(runs: Sequence[Run], out_dir: str | Path, *, backend: str = "inpro
     todo = [c for c in chunks if c[0] not in done]
     be = make_backend(backend, BackendOptions(workers=workers, scheduler=scheduler))
     chunk_dir.mkdir(parents=True, exist_ok=True)
+    series_dir = out / "timeseries"
+    if timeseries_every:
+        series_dir.mkdir(exist_ok=True)
+    fn = partial(run_rows, timeseries_every=timeseries_every) if timeseries_every else run_rows
     write_text_atomic(mpath, json.dumps(manifest, indent=2) + "\n")
     by_index = {r.index: r for r in runs}
     n_done = sum(len(c[1]) for c in chunks if c[0] in done)
@@ -196,7 +242,10 @@ def run_sweep(runs: Sequence[Run], out_dir: str | Path, *, backend: str = "inpro
     if progress is not None:
         progress(n_done, len(runs), 0, 0.0)
     try:
-        for cid, rows in be.map(run_rows, todo):
+        for cid, rows in be.map(fn, todo):
+            # the series first: a chunk counts as done once its rows are written
+            _write_series(rows, series_dir / f"chunk-{cid:06d}.parquet", origin,
+                          timeseries_every)
             for row in rows:
                 r = by_index[row["run"]]
                 row["cell"] = r.cell
