@@ -40,6 +40,10 @@ app.add_typer(identify_app, name="identify")
 from .size import app as size_app  # noqa: E402
 
 app.add_typer(size_app, name="size")
+from .tune import envelope_cmd, tune_cmd  # noqa: E402
+
+app.command("tune")(tune_cmd)
+app.command("envelope")(envelope_cmd)
 # --- end of subcommand registrations ---
 
 err_console = Console(stderr=True, soft_wrap=True)  # one-line errors stay one line

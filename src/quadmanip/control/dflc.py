@@ -21,20 +21,23 @@ kick; ``phi_d_dot``, ``theta_d_dot`` use a filtered difference as in
 from __future__ import annotations
 
 import math
-from typing import Annotated
+from collections.abc import Mapping
+from typing import Annotated, Any
 
 import numpy as np
 from numba import njit
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from ..kinematics._kernels import euler_rates
 from ..params import SystemParams
 from ..state import IPHI, IPSI, ITH1, ITH2, ITHETA, IX, IY, IZ, UJ1, UJ2, UT, UTAU1, UTAU2, UTAU3
 from ..trajectory import REF_POS, REF_VEL, RV_PSI, RV_TH1, RV_TH2, RV_X, RV_Y, RV_Z
+from .authority import actuator_authority
 from .base import C_PHI_D, C_THETA_D, M_Q, M_V, CompiledController
 from .fuzzy import COA, COG, MAX_ACTIVE, WORK_SIZE, dflc_kernel
 
-__all__ = ["KIND_DFLC", "DFLCController", "DFLCGains", "dflc_step", "xy_attitude_targets"]
+__all__ = ["DFLC_GAIN_SETS", "KIND_DFLC", "DFLCController", "DFLCGains", "apply_gain_set",
+           "dflc_step", "dflc_output_universe", "xy_attitude_targets"]
 
 #: Dispatcher id of the direct fuzzy controller.
 KIND_DFLC = 2
@@ -59,49 +62,85 @@ DS_THETA_D_DOT = 3
 DS_STARTED = 4
 DF_NSTATE = 5
 
-#: ``(K_e > 0, K_c >= 0, K_u > 0)`` of one loop.
-Triple = tuple[Annotated[float, Field(gt=0)], Annotated[float, Field(ge=0)],
-               Annotated[float, Field(gt=0)]]
+#: ``(K_e > 0, K_c >= 0, K_u > 0)`` of one loop, or ``(K_e, K_c)`` with ``K_u`` the
+#: loop's output universe from the actuator authority (:func:`dflc_output_universe`).
+Triple = (tuple[Annotated[float, Field(gt=0)], Annotated[float, Field(ge=0)],
+                Annotated[float, Field(gt=0)]]
+          | tuple[Annotated[float, Field(gt=0)], Annotated[float, Field(ge=0)]])
+
+
+def apply_gain_set(data: Any, sets: Mapping[str, Mapping[str, object]]) -> Any:
+    """Expand ``set = "<name>"`` in a gains mapping: the named set's entries, then the
+    entries given beside it (they override); other input unchanged."""
+    if not isinstance(data, Mapping) or "set" not in data:
+        return data
+    name = data["set"]
+    if name not in sets:
+        raise ValueError(f"set = {name!r}: allowed values are {', '.join(sets)}")
+    return {**sets[name], **{k: v for k, v in data.items() if k != "set"}}
+
+
+def dflc_output_universe(params: SystemParams, loop: str, offset: float) -> float:
+    """Half-width ``K_u`` of DFLC loop ``loop``'s output universe (``docs/fuzzy.md``):
+    for x, y (they give an attitude) the largest tilt at which the thrust ceiling still
+    carries the vehicle with the rated payload, ``acos((m + m_r) g / (4 F_max))`` (the
+    attitude is then clipped to ``tilt_max``); the thrust above the offset up to the
+    ceiling for z (``4 F_max - offset``); the actuator authority otherwise."""
+    au = actuator_authority(params)
+    if loop in ("x", "y"):
+        w = (params.total_mass + au.rated_payload) * params.environment.g
+        return math.acos(min(1.0, w / au.thrust_max)) if w < au.thrust_max else 1e-6
+    if loop == "z":
+        return max(au.thrust_max - offset, 1e-6)
+    return au.output_universe(loop)
 
 
 class DFLCGains(BaseModel):
-    """Scaling gains ``(K_e, K_c, K_u)`` of each loop and the thrust offset.
+    """Scaling gains ``(K_e, K_c[, K_u])`` of each loop and the thrust offset.
 
-    Defaults: the project's retuning for its 1.8 ms loop and exact plant
-    (thesis-notes: the thesis's sample time is not stated), found by coordinate
-    descent on the thesis mission (``tools/tune_controllers.py dflc``) and recorded in
-    ``docs/results.md`` ("Tuned gains").  :data:`THESIS_DFLC_GAINS` holds the thesis's Table
-    "DFLC parameters".  Near the origin the 3x3 min-max COG surface is quadratic
-    (``F(e, 0) ~ e^2 / 2``), so the input gains map typical errors well into the
-    universe; the output gains exceed what the actuators give (they saturate).
+    Defaults: pairs ``(K_e, K_c)``, so that every output universe ``K_u`` follows from
+    the actuator authority (:func:`dflc_output_universe`); the input gains were found by
+    ``quadmanip tune --controller dflc`` over random missions (``docs/results.md``,
+    "Tuned gains").  :data:`THESIS_DFLC_GAINS` holds the thesis's Table "DFLC
+    parameters" (``DFLCGains(set="thesis")``).  Near the origin the 3x3 min-max COG
+    surface is quadratic (``F(e, 0) ~ e^2 / 2``), so the input gains map typical errors
+    well into the universe.
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
-    x: Triple = Field((8.0, 8.0, 1.6), description="K_e [1/m], K_c [s/m], K_u [rad]")
-    y: Triple = Field((8.0, 8.0, 1.6), description="K_e [1/m], K_c [s/m], K_u [rad]")
-    z: Triple = Field((8.0, 1.2, 66.0), description="K_e [1/m], K_c [s/m], K_u [N]")
-    phi: Triple = Field((16.0, 4.8, 12.0), description="K_e [1/rad], K_c [s/rad], K_u [N m]")
-    theta: Triple = Field((16.0, 4.8, 12.0),
-                          description="K_e [1/rad], K_c [s/rad], K_u [N m]")
-    psi: Triple = Field((4.0, 1.0, 0.2), description="K_e [1/rad], K_c [s/rad], K_u [N m]")
-    theta1: Triple = Field((4.0, 0.025, 8.0),
-                           description="K_e [1/rad], K_c [s/rad], K_u [N m]")
-    theta2: Triple = Field((20.0, 1.2, 1.2),
-                           description="K_e [1/rad], K_c [s/rad], K_u [N m]")
+    x: Triple = Field((10.0, 10.0), description="K_e [1/m], K_c [s/m][, K_u [rad]]")
+    y: Triple = Field((10.0, 10.0), description="K_e [1/m], K_c [s/m][, K_u [rad]]")
+    z: Triple = Field((15.8, 2.37), description="K_e [1/m], K_c [s/m][, K_u [N]]")
+    phi: Triple = Field((45.5, 13.6), description="K_e [1/rad], K_c [s/rad][, K_u [N m]]")
+    theta: Triple = Field((45.5, 13.6),
+                          description="K_e [1/rad], K_c [s/rad][, K_u [N m]]")
+    psi: Triple = Field((3.18, 0.795), description="K_e [1/rad], K_c [s/rad][, K_u [N m]]")
+    theta1: Triple = Field((14.25, 0.356),
+                           description="K_e [1/rad], K_c [s/rad][, K_u [N m]]")
+    theta2: Triple = Field((38.7, 2.32),
+                           description="K_e [1/rad], K_c [s/rad][, K_u [N m]]")
     offset: float | None = Field(None, ge=0, description="thrust offset [N]; None: the nominal "
                                  "weight (m + m0 + m1 + m2) g of the controller's model")
     method: str = Field("cog", pattern="^(cog|coa)$", description="defuzzification")
     tau_diff: float = Field(0.02, gt=0, description="filter time constant of phi_d_dot [s]")
     tilt_max: float = Field(0.6, gt=0, le=1.5, description="limit of phi_d, theta_d [rad]")
 
+    @model_validator(mode="before")
+    @classmethod
+    def _named_set(cls, data: Any) -> Any:
+        return apply_gain_set(data, DFLC_GAIN_SETS)
+
     def to_array(self, dt: float, params: SystemParams) -> np.ndarray:
         """The kernel's ``cparams`` vector (DF_NPARAM,)."""
         c = np.zeros(DF_NPARAM)
-        for i, loop in enumerate(_LOOPS):
-            c[DF_KE + i], c[DF_KC + i], c[DF_KU + i] = getattr(self, loop)
         c[DF_OFFSET] = (self.offset if self.offset is not None
                         else params.total_mass * params.environment.g)
+        for i, loop in enumerate(_LOOPS):
+            g = getattr(self, loop)
+            c[DF_KE + i], c[DF_KC + i] = g[0], g[1]
+            c[DF_KU + i] = g[2] if len(g) == 3 else dflc_output_universe(
+                params, loop, c[DF_OFFSET])
         c[DF_METHOD] = COG if self.method == "cog" else COA
         c[DF_DT], c[DF_TAU_DIFF], c[DF_TILT_MAX] = dt, self.tau_diff, self.tilt_max
         return c
@@ -113,6 +152,14 @@ THESIS_DFLC_GAINS: dict[str, object] = {
     "psi": (1.0, 0.5, 0.2), "phi": (0.5, 0.5, 9.0), "theta": (0.5, 0.5, 10.0),
     "theta1": (2.0, 0.05, 4.0), "theta2": (5.0, 0.3, 0.3), "offset": 7.85,
 }
+
+#: Named gain sets (``[gains] set = "..."``; keys given beside it override it).
+#: ``"dcm"``: for flying on estimates (selected by a scenario with ``estimator = "dcm"``):
+#: the X/Y loops saturate at 0.8 m and 0.4 m/s of error instead of 10 cm and 0.1 m/s
+#: (a GPS-grade estimate is 0.7-1 m RMS; the true-state gains run bang-bang on it).
+DFLC_DCM_GAINS: dict[str, object] = {"x": (1.25, 2.5), "y": (1.25, 2.5)}
+DFLC_GAIN_SETS: dict[str, dict[str, object]] = {
+    "project": {}, "thesis": THESIS_DFLC_GAINS, "dcm": DFLC_DCM_GAINS}
 
 
 @njit(cache=True)

@@ -29,8 +29,14 @@ adaptive loop, for output ``y`` and reference ``r``:
 
 Pitfalls handled (documented decisions):
 
-* centres are bounded to ``[-centre_bound, centre_bound]`` (default the output
-  universe [-1, 1]): with a plant that does not respond they would drift without bound;
+* the output gain ``g_u`` of each loop is its output universe, the actuator's
+  authority (:mod:`quadmanip.control.authority`, ``docs/fuzzy.md``), unless given;
+  centres are bounded to ``[-centre_bound, centre_bound]`` of it (default the whole
+  universe) and, when ``g_u`` is given above the authority, to the authority: with a
+  plant that does not respond they would drift without bound;
+* the auto-tuned ``g_e``, ``g_c`` stay below the ceilings a rated-payload pick allows
+  (``auto_tune_ceilings``): higher, a calm hold focuses the rule base so tightly that
+  the pick lands on never-learned rules;
 * learning is frozen, per loop, in the direction of a saturation seen at the
   previous sample: when the command the loop gave could not be produced (rotors:
   the nominal Omega^2 allocation of the controller's own model gives a different
@@ -44,20 +50,24 @@ Pitfalls handled (documented decisions):
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from numba import njit
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from ..allocation._kernels import ROTOR_OMEGA, allocate
 from ..params import SystemParams
 from ..params.layout import P_TAU1_MAX, P_TAU2_MAX
 from ..state import IPHI, IPSI, ITH1, ITH2, ITHETA, IZ, UJ1, UJ2, UT, UTAU1, UTAU2, UTAU3
 from ..trajectory import REF_POS, REF_VEL, RV_PSI, RV_TH1, RV_TH2, RV_Z
+from .authority import actuator_authority, auto_tune_ceilings
 from .base import C_PHI_D, C_THETA_D, CompiledController
 from .dflc import (
     DF_NPARAM,
+    DFLC_DCM_GAINS,
     DFLCGains,
+    apply_gain_set,
     attitude_rate_targets,
     step_prologue,
     xy_attitude_targets,
@@ -72,7 +82,8 @@ from .fuzzy import (
     infer2_centres_kernel,
 )
 
-__all__ = ["KIND_FMRLC", "FMRLCController", "FMRLCGains", "FMRLCLoop", "fmrlc_step"]
+__all__ = ["FMRLC_GAIN_SETS", "KIND_FMRLC", "FMRLCController", "FMRLCGains", "FMRLCLoop",
+           "fmrlc_step"]
 
 #: Dispatcher id of the FMRLC.
 KIND_FMRLC = 3
@@ -93,7 +104,8 @@ FP_TAU = 6
 FP_TA = 7
 FP_GE_MAX = 8
 FP_GC_MAX = 9
-FP_STRIDE = 10
+FP_BOUND = 10
+FP_STRIDE = 11
 # global cparams
 FG_METHOD = 0
 FG_DT = 1
@@ -135,17 +147,21 @@ class FMRLCLoop(BaseModel):
 
     g_e: float = Field(gt=0, description="initial error gain g_e-initial")
     g_c: float = Field(gt=0, description="initial error-rate gain g_c-initial")
-    g_u: float = Field(gt=0, description="output gain (N or N m)")
+    g_u: float | None = Field(None, gt=0, description="output gain (N or N m); None: the "
+                              "loop's output universe from the actuator authority "
+                              "(quadmanip.control.authority)")
     g_ye: float = Field(gt=0, description="inverse-model error gain")
     g_yc: float = Field(gt=0, description="inverse-model error-rate gain")
     g_p: float = Field(ge=0, description="inverse-model output gain (learning rate)")
     tau: float = Field(gt=0, description="reference-model time constant tau_c [s]")
     T_a: float = Field(ge=0, description="auto-tuning window [s] (0: no auto-tuning)")
-    g_e_max: float = Field(gt=0, description="cap of the auto-tuned g_e")
-    g_c_max: float = Field(gt=0, description="cap of the auto-tuned g_c")
+    g_e_max: float = Field(gt=0, description="cap of the auto-tuned g_e (never above the "
+                           "rated-payload ceiling when FMRLCGains.bounded is true)")
+    g_c_max: float = Field(gt=0, description="cap of the auto-tuned g_c (idem)")
 
 
-def _loop(g_e, g_c, g_u, g_ye, g_yc, g_p, tau, T_a, ge_max, gc_max) -> FMRLCLoop:
+def _loop(g_e: float, g_c: float, g_u: float | None, g_ye: float, g_yc: float, g_p: float,
+          tau: float, T_a: float, ge_max: float, gc_max: float) -> FMRLCLoop:
     return FMRLCLoop(g_e=g_e, g_c=g_c, g_u=g_u, g_ye=g_ye, g_yc=g_yc, g_p=g_p, tau=tau,
                      T_a=T_a, g_e_max=ge_max, g_c_max=gc_max)
 
@@ -161,20 +177,27 @@ THESIS_FMRLC_LOOPS: dict[str, FMRLCLoop] = {
 }
 
 
-#: The project's tuning for its 1.8 ms loop and exact plant (``docs/results.md``):
-#: Table "FMRLC Parameters" where it works as is (psi); z with inverse-model gains
-#: 1/30; for phi and theta the auto-tuning caps equal the initial gains (higher caps
-#: focus the rule base so tightly that a disturbance lands on never-learned rules),
-#: faster learning and a stiffer inverse model; the joint loops re-scaled (the
-#: thesis's 1/60 reads as degrees) with faster learning.  Found by coordinate
-#: descent (``tools/tune_controllers.py``).
+#: The project's defaults: output gains ``g_u = None`` (the output universes from the
+#: actuator authority, :mod:`quadmanip.control.authority`); the other gains found by
+#: ``quadmanip tune --controller fmrlc`` over random missions (training and held-out
+#: seeds, objective and figures in ``docs/results.md``, "Tuned gains").
 PROJECT_FMRLC_LOOPS: dict[str, FMRLCLoop] = {
-    "z": _loop(1 / 5, 1 / 10, 16.5, 1 / 30, 1 / 30, 3.0, 0.03, 0.1, 2.0, 1.0),
-    "phi": _loop(2, 1, 0.93, 20.0, 5.0, 0.02, 0.01, 0.05, 2.0, 1.0),
-    "theta": _loop(2, 1, 0.93, 20.0, 5.0, 0.02, 0.01, 0.05, 2.0, 1.0),
-    "psi": THESIS_FMRLC_LOOPS["psi"],
-    "theta1": _loop(20.0, 0.5, 0.63, 20.0, 4.0, 0.08, 0.1, 0.1, 40.0, 1.0),
-    "theta2": _loop(20.0, 0.5, 0.32, 20.0, 4.0, 0.08, 0.1, 0.1, 40.0, 1.0),
+    "z": _loop(1 / 5, 1 / 10, None, 1 / 30, 1 / 30, 1.72, 0.03, 0.1, 2.0, 1.0),
+    "phi": _loop(2, 1, None, 20.0, 5.0, 0.0125, 0.01, 0.05, 2.0, 1.0),
+    "theta": _loop(2, 1, None, 20.0, 5.0, 0.0125, 0.01, 0.05, 2.0, 1.0),
+    "psi": _loop(1 / 3, 1 / 30, None, 1 / 0.1, 1 / 0.1, 0.00114, 0.01, 0.05, 10 / 3, 1 / 3),
+    "theta1": _loop(20.0, 0.5, None, 20.0, 4.0, 0.08, 0.1, 0.1, 40.0, 1.0),
+    "theta2": _loop(20.0, 0.5, None, 20.0, 4.0, 0.08, 0.1, 0.1, 40.0, 1.0),
+}
+
+#: Named gain sets (``[gains] set = "..."``; keys given beside it override it):
+#: ``"project"`` (the defaults), ``"thesis"`` (Table "FMRLC Parameters" as printed,
+#: its output gains and unbounded auto-tuning) and ``"dcm"`` (on estimates: chosen by
+#: a scenario with ``estimator = "dcm"``).
+FMRLC_GAIN_SETS: dict[str, dict[str, object]] = {
+    "project": {},
+    "thesis": {**THESIS_FMRLC_LOOPS, "bounded": False},
+    "dcm": {"xy": DFLC_DCM_GAINS},
 }
 
 
@@ -182,7 +205,11 @@ class FMRLCGains(BaseModel):
     """All FMRLC gains: six adaptive loops, the kept DFLC X/Y loops, options.
 
     Defaults: :data:`PROJECT_FMRLC_LOOPS`; :data:`THESIS_FMRLC_LOOPS` holds Table
-    "FMRLC Parameters" (``FMRLCGains(**THESIS_FMRLC_LOOPS)``).
+    "FMRLC Parameters" (``FMRLCGains(set="thesis")``).  With ``bounded`` (default)
+    each loop's learned centres stay within its actuator's authority (``centre_bound``
+    times the universe, at most the authority when ``g_u`` is given above it) and the
+    auto-tuned input gains stay below the rated-payload ceilings of
+    :func:`quadmanip.control.authority.auto_tune_ceilings` (``docs/fuzzy.md``).
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
@@ -197,11 +224,20 @@ class FMRLCGains(BaseModel):
                           description="DFLC gains; only x, y, tau_diff, tilt_max are used")
     method: str = Field("cog", pattern="^(cog|coa)$", description="defuzzification")
     learn: bool = Field(True, description="learning on (False: a fixed fuzzy controller)")
-    centre_bound: float = Field(1.0, gt=0, description="bound of the learned centres")
+    centre_bound: float = Field(1.0, gt=0, description="bound of the learned centres, as a "
+                                "fraction of the output universe")
     mu_min: float = Field(1e-9, ge=0, description="degree above which a rule is active")
+    bounded: bool = Field(True, description="centres within the actuator authority and "
+                          "auto-tuned input gains below the rated-payload ceilings")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _named_set(cls, data: Any) -> Any:
+        return apply_gain_set(data, FMRLC_GAIN_SETS)
 
     def to_array(self, dt: float, params: SystemParams, Einv: np.ndarray) -> np.ndarray:
         """The kernel's ``cparams`` vector (FM_NPARAM,)."""
+        auth = actuator_authority(params)
         c = np.zeros(FM_NPARAM)
         c[FG_METHOD] = COG if self.method == "cog" else COA
         c[FG_DT] = dt
@@ -212,10 +248,18 @@ class FMRLCGains(BaseModel):
         for i, name in enumerate(_LOOPS):
             lp: FMRLCLoop = getattr(self, name)
             b = FG_LOOPS + i * FP_STRIDE
-            c[b + FP_GE0], c[b + FP_GC0], c[b + FP_GU] = lp.g_e, lp.g_c, lp.g_u
+            universe = auth.output_universe(name)
+            g_u = lp.g_u if lp.g_u is not None else universe
+            ge_max, gc_max, bound = lp.g_e_max, lp.g_c_max, self.centre_bound
+            if self.bounded:
+                ge_ceil, gc_ceil = auto_tune_ceilings(params, name, lp.T_a, auth)
+                ge_max, gc_max = min(ge_max, ge_ceil), min(gc_max, gc_ceil)
+                bound = min(bound, universe / g_u)
+            c[b + FP_GE0], c[b + FP_GC0], c[b + FP_GU] = lp.g_e, lp.g_c, g_u
             c[b + FP_GYE], c[b + FP_GYC], c[b + FP_GP] = lp.g_ye, lp.g_yc, lp.g_p
             c[b + FP_TAU], c[b + FP_TA] = lp.tau, lp.T_a
-            c[b + FP_GE_MAX], c[b + FP_GC_MAX] = lp.g_e_max, lp.g_c_max
+            c[b + FP_GE_MAX], c[b + FP_GC_MAX] = ge_max, gc_max
+            c[b + FP_BOUND] = bound
         c[FG_DFLC:FG_DFLC + DF_NPARAM] = self.xy.to_array(dt, params)
         c[FG_EINV:FG_EINV + 16] = Einv.ravel()
         return c
@@ -245,7 +289,7 @@ def _adaptive_loop(cp, cs, loop, r, r_dot, y, y_dot, learn, method, act_i, act_j
     yc = (r - cs[s + FL_YM]) / cp[b + FP_TAU] - y_dot if started else 0.0
     cs[s + FL_YE_PREV] = ye
     centres = cs[s + FL_CENTRES:s + FL_CENTRES + NC].reshape((FMRLC_N_SETS, FMRLC_N_SETS))
-    bound = cp[FG_BOUND]
+    bound = cp[b + FP_BOUND]
     # learning: fuzzy inverse model, then shift the rules active at the previous sample
     n_prev = int(cs[s + FL_NPREV])
     if learn and n_prev > 0 and cp[b + FP_GP] > 0.0:

@@ -37,6 +37,7 @@ from ..state import NX, Q_NAMES, V_NAMES
 from ..trajectory import PiecewiseQuintic, PoseTarget, mission_plan
 from . import _loop
 from .columns import COL, CSV_COLUMNS, LOG_COLUMNS, N_LOG
+from .envelope import Envelope, lost_radius
 from .scenario import (
     BUILTIN_SCENARIOS,
     Scenario,
@@ -79,9 +80,11 @@ class SimResult:
 
     Attributes
     ----------
-    status : {"completed", "diverged"}
+    status : {"completed", "diverged", "lost"}
     message : str
-        Empty when completed; otherwise the time and the variable that stopped it.
+        Empty when completed; otherwise the time and the variable that stopped it (or,
+        for ``"lost"``, the time, the envelope and the loops at their output bound:
+        :mod:`quadmanip.sim.envelope`).
     log : numpy.ndarray (n, N_LOG)
         One row per control sample, columns :data:`LOG_COLUMNS`.
     scenario : Scenario
@@ -95,7 +98,7 @@ class SimResult:
         recorded: :meth:`sensor_streams`), else None.
     """
 
-    status: Literal["completed", "diverged"]
+    status: Literal["completed", "diverged", "lost"]
     message: str
     log: np.ndarray
     scenario: Scenario
@@ -154,6 +157,10 @@ class SimResult:
                                             (arm.theta2_min, arm.theta2_max)),
             status=self.status, message=self.message, wall_time=self.wall_time,
             duration=self.scenario.duration)
+        from ..control.authority import output_bound_times
+
+        out["output_bound_s"] = output_bound_times(self.columns, self.params,
+                                                   self.scenario.sim.control_period)
         out.update(self._context())
         return out
 
@@ -285,6 +292,9 @@ def simulate(scenario: Scenario | None = None, *, controller: CompiledController
     status, k_end, var = _loop.ST_OK, n_samples - 1, -1
     wall = 0.0
     k = 0
+    envelope = Envelope(lost_radius(sim.lost_radius, sc.estimator), sim.lost_time, Tc,
+                        prep.params)
+    verdict = None
     while k < n_samples:
         k1 = min(n_samples, k + chunk)
         t0 = time.perf_counter()
@@ -298,8 +308,14 @@ def simulate(scenario: Scenario | None = None, *, controller: CompiledController
             progress(min(1.0, k1 / n_samples))
         if status != _loop.ST_OK:
             break
+        verdict = envelope.update(log, k, k1)
+        if verdict is not None:
+            break
         k = k1
     sens = sensing if est_on else None
+    if verdict is not None:
+        return SimResult("lost", verdict.message, log[:verdict.k + 1].copy(), sc, prep.params,
+                         prep.plan, wall, prep.events, prep.holds, sens)
     if status == _loop.ST_OK:
         return SimResult("completed", "", log, sc, prep.params, prep.plan, wall, prep.events,
                          prep.holds, sens)

@@ -161,6 +161,10 @@ class SimSpec(BaseModel):
     max_position: float = Field(1e4, gt=0, description="guard on |X|, |Y|, |Z|, m")
     max_speed: float = Field(1e3, gt=0, description="guard on |velocity|, m/s")
     max_rate: float = Field(200.0, gt=0, description="guard on body and joint rates, rad/s")
+    lost_radius: float | None = Field(None, gt=0, description="envelope, m: a run whose "
+                                      "end-effector error stays above it for lost_time ends "
+                                      "as lost; None: 1 m (5 m with estimator = \"dcm\")")
+    lost_time: float = Field(2.0, gt=0, description="s outside the envelope before lost")
 
     @model_validator(mode="after")
     def _divides(self) -> SimSpec:
@@ -356,11 +360,18 @@ class Scenario(BaseModel):
         of per-controller sub-tables ``[gains.fbl]``, ``[gains.dflc]``,
         ``[gains.fmrlc]``, of which the flown controller's applies (none: its
         defaults), so that one scenario can be flown by every controller.
+        ``file = "<path>"`` (relative to the working directory) loads a gains TOML such as
+        ``quadmanip tune`` writes, the entries beside it overriding it; on estimates
+        (``estimator = "dcm"``) the fuzzy controllers start from their ``"dcm"`` gain
+        set unless a ``set`` is named.
         """
         per = [k for k in self.gains if k in _CONTROLLER_NAMES]
-        if not per:
-            return dict(self.gains)
-        return dict(self.gains.get(self.controller, {}))
+        g = dict(self.gains) if not per else dict(self.gains.get(self.controller, {}))
+        if "file" in g:  # a gains TOML (quadmanip tune); the entries beside it override it
+            g = {**_gains_file(g["file"]), **{k: v for k, v in g.items() if k != "file"}}
+        if self.estimator == "dcm" and self.controller in ("dflc", "fmrlc") and "set" not in g:
+            g = {"set": "dcm", **g}  # gains tuned on estimates (docs/results.md)
+        return g
 
     @model_validator(mode="after")
     def _gains_layout(self) -> Scenario:
@@ -390,6 +401,16 @@ class Scenario(BaseModel):
         """A copy flying ``controller`` instead (with per-controller ``[gains.<name>]``
         tables, that controller's applies; flat gains are kept as they are)."""
         return _validate({**self.model_dump(), "controller": controller}, "with_controller")
+
+
+def _gains_file(path: Any) -> dict[str, Any]:
+    if not isinstance(path, str) or not Path(path).is_file():
+        raise ScenarioError(f"gains.file = {path!r}: no such file (a gains TOML, e.g. written "
+                            "by quadmanip tune)")
+    try:
+        return tomllib.loads(Path(path).read_text("utf-8"))
+    except tomllib.TOMLDecodeError as err:
+        raise ScenarioError(f"gains.file = {path!r}: TOML syntax error: {err}") from None
 
 
 def _format(err: ValidationError) -> str:

@@ -1,0 +1,106 @@
+"""The run's envelope: a vehicle whose end effector stays far from its reference is *lost*.
+
+A run ends as ``status = "lost"`` (exit code 3, like divergence) when the end-effector
+position error (the logged ``ee_pos_err``, at every control sample) stays above
+``sim.lost_radius`` (default 1 m on the true state, 5 m with ``estimator = "dcm"``:
+the GPS-grade horizontal estimate alone is 0.7-1 m RMS) for ``sim.lost_time`` seconds
+(default 2 s).  The check reads the logged series after every chunk of the loop (about
+one simulated second), so it costs nothing in the compiled loop and stops a lost run
+within a second of the verdict; the log is cut at the verdict's sample.
+
+The cause names the loops whose command sat at its actuator's bound during the lost
+window (:func:`quadmanip.control.authority.output_bound_times`) — the usual story of a
+lost vehicle is a loop out of authority (a payload's moment beyond the roll universe,
+the Z loop at its thrust ceiling).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..params import SystemParams
+from .columns import COL, LOG_COLUMNS
+
+__all__ = ["Envelope", "LostVerdict", "lost_radius"]
+
+
+def lost_radius(radius: float | None, estimator: str) -> float:
+    """The envelope's radius [m]: ``radius`` if given, else 1 m (5 m on estimates)."""
+    if radius is not None:
+        return radius
+    return 5.0 if estimator == "dcm" else 1.0
+
+
+@dataclass(frozen=True)
+class LostVerdict:
+    """When and why a run was declared lost."""
+
+    k: int
+    t: float
+    since: float
+    error: float
+    cause: str
+
+    @property
+    def message(self) -> str:
+        """One line for :attr:`SimResult.message`."""
+        return (f"lost at t = {self.t:.4f} s: end-effector error above the envelope since "
+                f"t = {self.since:.4f} s ({self.error:.3g} m now); {self.cause}")
+
+
+class Envelope:
+    """Incremental check of the envelope over the log, chunk by chunk.
+
+    Parameters
+    ----------
+    radius : float
+        Envelope radius [m].
+    hold_time : float
+        How long the error must stay outside [s].
+    control_period : float
+        Log sample period [s].
+    params : SystemParams
+        For the output bounds named in the cause.
+    """
+
+    def __init__(self, radius: float, hold_time: float, control_period: float,
+                 params: SystemParams) -> None:
+        self.radius = radius
+        self.n_hold = max(1, int(round(hold_time / control_period)))
+        self.Tc = control_period
+        self.params = params
+        self._streak_start = -1  # first sample of the current run outside, -1 if none
+
+    def update(self, log: np.ndarray, k0: int, k1: int) -> LostVerdict | None:
+        """Check rows ``k0 .. k1 - 1``; the verdict at the first sample that completes a
+        stay outside of ``hold_time``, else None."""
+        err = log[k0:k1, COL["ee_pos_err"]]
+        out = ~(err <= self.radius)  # NaN counts as outside
+        # runs [a, b) of samples outside, chunk-relative
+        edges = np.flatnonzero(np.diff(np.concatenate(([0], out.astype(np.int8), [0]))))
+        starts, ends = edges[::2], edges[1::2]
+        carried = self._streak_start
+        for a, b in zip(starts, ends, strict=True):
+            s = carried if (a == 0 and carried >= 0) else k0 + int(a)
+            if k0 + int(b) - s >= self.n_hold:
+                return self._verdict(log, s, s + self.n_hold - 1)
+        if out.size and out[-1]:
+            a = int(starts[-1])
+            self._streak_start = carried if (a == 0 and carried >= 0) else k0 + a
+        else:
+            self._streak_start = -1
+        return None
+
+    def _verdict(self, log: np.ndarray, since: int, k: int) -> LostVerdict:
+        from ..control.authority import output_bound_times
+
+        w = log[since:k + 1]
+        cols = {n: w[:, i] for i, n in enumerate(LOG_COLUMNS)}
+        bounds = output_bound_times(cols, self.params, self.Tc)
+        hit = [f"{lp} {v['time_s']:.2f} s" for lp, v in bounds.items() if v["time_s"] > 0]
+        cause = ("loops at their output bound meanwhile: " + ", ".join(hit)) if hit else (
+            "no loop at its output bound (a loop too slow or a reference out of reach)")
+        return LostVerdict(k=k, t=float(log[k, COL["t"]]), since=float(log[since, COL["t"]]),
+                           error=float(log[k, COL["ee_pos_err"]]), cause=cause)
