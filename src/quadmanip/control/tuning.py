@@ -30,7 +30,7 @@ import math
 import os
 import tempfile
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import Executor, ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -158,24 +158,45 @@ def _fly_one(args: tuple[Any, str, dict[str, Any] | None]) -> MissionScore:
 
 
 def evaluate(scenarios: Sequence[Any], controller: str, gains: dict[str, Any] | None = None,
-             *, workers: int = 2,
+             *, workers: int = 2, pool: Executor | None = None,
              progress: Callable[[int, int], None] | None = None) -> list[MissionScore]:
     """Fly every scenario with ``controller`` and ``gains`` (``None``: each scenario's own
-    ``[gains]``); at most ``workers`` processes (1: in this process)."""
+    ``[gains]``) in ``pool``, or in a pool of at most ``workers`` processes (1: in this
+    process).  Order kept."""
     jobs = [(s, controller, gains) for s in scenarios]
     out: list[MissionScore] = []
-    if workers <= 1:
+    if pool is None and workers <= 1:
         for j in jobs:
             out.append(_fly_one(j))
             if progress is not None:
                 progress(len(out), len(jobs))
         return out
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        for r in pool.map(_fly_one, jobs):
+    own = pool is None
+    if own:
+        # the first mission here compiles (or loads) the kernels once; the forked workers
+        # inherit them instead of compiling each (30-60 s of CPU apiece after an edit)
+        out.append(_fly_one(jobs[0]))
+        if progress is not None:
+            progress(1, len(jobs))
+        jobs = jobs[1:]
+    ex = pool if pool is not None else _pool(workers)
+    try:
+        for r in ex.map(_fly_one, jobs):
             out.append(r)
             if progress is not None:
-                progress(len(out), len(jobs))
+                progress(len(out), len(scenarios))
+    finally:
+        if own:
+            ex.shutdown()
     return out
+
+
+def _pool(workers: int) -> Executor:
+    import multiprocessing as mp
+
+    # fork: the workers inherit the compiled kernels of this process
+    ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
+    return ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
 
 
 def objective(scores: Sequence[MissionScore]) -> float:
@@ -251,28 +272,35 @@ def tune(controller: str, train: Sequence[Any], held_out: Sequence[Any], *, tria
     study.enqueue_trial({n: 1.0 for n in names})
     lo, hi = _FACTOR_RANGE
 
+    if workers > 1 and train:
+        _fly_one((train[0], controller, base))  # compile here once; the workers inherit it
+    pool: Executor | None = _pool(workers) if workers > 1 else None
+
+    def run(scen: Sequence[Any], gains: dict[str, Any],
+            prog: Callable[[int, int], None] | None = None) -> list[MissionScore]:
+        return evaluate(scen, controller, gains, workers=workers, pool=pool, progress=prog)
+
     def trial_fn(trial: Any) -> float:
         f = {n: trial.suggest_float(n, lo, hi, log=True) for n in names}
-        return objective(evaluate(train, controller, apply_factors(controller, base, f),
-                                  workers=workers))
-
-    for k in range(trials):
-        study.optimize(trial_fn, n_trials=1)
-        if progress is not None:
-            progress("train", k + 1, trials, study.best_value)
-    train_start = float(study.trials[0].value)
-    best_f = {n: float(study.best_params[n]) for n in names}
-    best = apply_factors(controller, base, best_f)
-    n_h = len(held_out)
+        return objective(run(train, apply_factors(controller, base, f)))
 
     def prog(stage: str) -> Callable[[int, int], None]:
         return lambda d, n: progress(stage, d, n, math.nan) if progress else None
 
-    h0 = evaluate(held_out, controller, base, workers=workers, progress=prog("held-out start"))
-    h1 = evaluate(held_out, controller, best, workers=workers, progress=prog("held-out best"))
-    assert len(h0) == n_h
-    return TuneResult(controller, best, best_f, train_start, float(study.best_value),
-                      objective(h0), objective(h1), h0, h1, trials)
+    try:
+        for k in range(trials):
+            study.optimize(trial_fn, n_trials=1)
+            if progress is not None:
+                progress("train", k + 1, trials, study.best_value)
+        best_f = {n: float(study.best_params[n]) for n in names}
+        best = apply_factors(controller, base, best_f)
+        h0 = run(held_out, base, prog("held-out start"))
+        h1 = run(held_out, best, prog("held-out best"))
+    finally:
+        if pool is not None:
+            pool.shutdown()
+    return TuneResult(controller, best, best_f, float(study.trials[0].value),
+                      float(study.best_value), objective(h0), objective(h1), h0, h1, trials)
 
 
 def _toml_value(v: Any) -> str:
