@@ -4,9 +4,13 @@ A run ends as ``status = "lost"`` (exit code 3, like divergence) when the end-ef
 position error (the logged ``ee_pos_err``, at every control sample) stays above
 ``sim.lost_radius`` (default 1 m on the true state, 5 m with ``estimator = "dcm"``:
 the GPS-grade horizontal estimate alone is 0.7-1 m RMS) for ``sim.lost_time`` seconds
-(default 2 s).  The check reads the logged series after every chunk of the loop (about
-one simulated second), so it costs nothing in the compiled loop and stops a lost run
-within a second of the verdict; the log is cut at the verdict's sample.
+(default 2 s).  The check runs after the loop (:meth:`Engine.result
+<quadmanip.sim.engine.Engine.result>`) over the full-rate end-effector error, which
+the engine computes from the raw signals once the loop has run; it costs nothing in
+the compiled loop, and the result is cut at the verdict's sample (a lost run is flown
+to its end or its divergence first).  :meth:`Envelope.update` takes rows chunk by
+chunk, so the same check can stop a run early once the EE error is computed per
+chunk.
 
 The cause names the loops whose command sat at its actuator's bound during the lost
 window (:func:`quadmanip.control.authority.output_bound_times`) — the usual story of a
