@@ -109,12 +109,15 @@ class DFLCGains(BaseModel):
     """Scaling gains ``(K_e, K_c[, K_u])`` of each loop and the thrust offset.
 
     Defaults: pairs ``(K_e, K_c)``, so that every output universe ``K_u`` follows from
-    the actuator authority (:func:`dflc_output_universe`); the input gains were found by
-    ``quadmanip tune --controller dflc`` over random missions (``docs/results.md``,
-    "Tuned gains").  :data:`THESIS_DFLC_GAINS` holds the thesis's Table "DFLC
-    parameters" (``DFLCGains(set="thesis")``).  Near the origin the 3x3 min-max COG
-    surface is quadratic (``F(e, 0) ~ e^2 / 2``), so the input gains map typical errors
-    well into the universe.
+    the actuator authority (:func:`dflc_output_universe`).  The input gains are the
+    previous thesis-mission tuning rescaled by ``sqrt(K_u,old / K_u,new)`` (the same
+    response to small errors: the surface is quadratic there) with joint 1's ``K_c``
+    raised fourfold (issue 11: the arm rang into servo saturation with theta2 near its
+    limit); ``quadmanip tune --controller dflc`` found nothing better in the trials it
+    ran (``docs/results.md``, "Tuned gains").  :data:`THESIS_DFLC_GAINS` holds the
+    thesis's Table "DFLC parameters" (``DFLCGains(set="thesis")``).  Near the origin the
+    3x3 min-max COG surface is quadratic (``F(e, 0) ~ e^2 / 2``), so the input gains map
+    typical errors well into the universe.
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)

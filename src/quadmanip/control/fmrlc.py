@@ -174,17 +174,21 @@ THESIS_FMRLC_LOOPS: dict[str, FMRLCLoop] = {
 
 
 #: The project's defaults: output gains ``g_u = None`` (the output universes from the
-#: actuator authority, :mod:`quadmanip.control.authority`); the other gains found by
-#: ``quadmanip tune --controller fmrlc`` over random missions (training and held-out
-#: seeds, objective and figures in ``docs/results.md``, "Tuned gains").
+#: actuator authority, :mod:`quadmanip.control.authority`); the other gains are the best
+#: trial of ``quadmanip tune --controller fmrlc --missions 20 --held-out 20 --seed 0
+#: --trials 30`` (training missions 0/0-19, held-out 0/20-39; rounded to 4 significant
+#: digits; objective, figures and the search space in ``docs/results.md``, "Tuned gains").
+#: The joint caps 40 / 1 sit above the rated-payload ceilings, which then apply.
 PROJECT_FMRLC_LOOPS: dict[str, FMRLCLoop] = {
-    "z": _loop(1 / 5, 1 / 10, None, 1 / 30, 1 / 30, 1.72, 0.03, 0.1, 2.0, 1.0),
-    "phi": _loop(2, 1, None, 20.0, 5.0, 0.0125, 0.01, 0.05, 2.0, 1.0),
-    "theta": _loop(2, 1, None, 20.0, 5.0, 0.0125, 0.01, 0.05, 2.0, 1.0),
+    "z": _loop(0.2, 0.1, None, 0.02908, 0.02908, 1.127, 0.03, 0.1, 2.0, 1.0),
+    "phi": _loop(4.945, 1.925, None, 17.52, 5.396, 0.03895, 0.01, 0.05, 4.945, 1.925),
+    "theta": _loop(4.945, 1.925, None, 17.52, 5.396, 0.03895, 0.01, 0.05, 4.945, 1.925),
     "psi": _loop(1 / 3, 1 / 30, None, 1 / 0.1, 1 / 0.1, 0.00114, 0.01, 0.05, 10 / 3, 1 / 3),
-    "theta1": _loop(20.0, 0.5, None, 20.0, 4.0, 0.08, 0.1, 0.1, 40.0, 1.0),
-    "theta2": _loop(20.0, 0.5, None, 20.0, 4.0, 0.08, 0.1, 0.1, 40.0, 1.0),
+    "theta1": _loop(11.92, 0.2916, None, 20.0, 4.0, 0.05217, 0.1, 0.1, 40.0, 1.0),
+    "theta2": _loop(11.92, 0.2916, None, 20.0, 4.0, 0.05217, 0.1, 0.1, 40.0, 1.0),
 }
+#: The FMRLC's X/Y loops (the DFLC's ``FLC_x``, ``FLC_y``), from the same tuning.
+PROJECT_FMRLC_XY: tuple[float, float] = (13.38, 27.01)
 
 #: Named gain sets (``[gains] set = "..."``; keys given beside it override it):
 #: ``"project"`` (the defaults), ``"thesis"`` (Table "FMRLC Parameters" as printed,
@@ -216,7 +220,8 @@ class FMRLCGains(BaseModel):
     psi: FMRLCLoop = PROJECT_FMRLC_LOOPS["psi"]
     theta1: FMRLCLoop = PROJECT_FMRLC_LOOPS["theta1"]
     theta2: FMRLCLoop = PROJECT_FMRLC_LOOPS["theta2"]
-    xy: DFLCGains = Field(default_factory=DFLCGains,
+    xy: DFLCGains = Field(default_factory=lambda: DFLCGains(x=PROJECT_FMRLC_XY,
+                                                            y=PROJECT_FMRLC_XY),
                           description="DFLC gains; only x, y, tau_diff, tilt_max are used")
     method: str = Field("cog", pattern="^(cog|coa)$", description="defuzzification")
     learn: bool = Field(True, description="learning on (False: a fixed fuzzy controller)")

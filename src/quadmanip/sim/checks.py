@@ -169,6 +169,7 @@ def _bools(record: type[BaseModel], table: Mapping[str, Any], prefix: str) -> li
 
 def _check_gains(sc: Scenario) -> list[str]:
     from ..control import GAINS
+    from .scenario import expand_gains_file
 
     if sc.is_rig:
         from .rig import rig_gains
@@ -188,6 +189,11 @@ def _check_gains(sc: Scenario) -> list[str]:
     for name, table, prefix in tables:
         record = GAINS.get(name)
         if record is None or not table:
+            continue
+        try:
+            table = expand_gains_file(table)  # [gains] file = "..." (quadmanip tune)
+        except InputError as err:
+            out.append(str(err))
             continue
         bad = _bools(record, table, prefix)
         if bad:

@@ -392,8 +392,7 @@ class Scenario(BaseModel):
         """
         per = [k for k in self.gains if k in _CONTROLLER_NAMES]
         g = dict(self.gains) if not per else dict(self.gains.get(self.controller, {}))
-        if "file" in g:  # a gains TOML (quadmanip tune); the entries beside it override it
-            g = {**_gains_file(g["file"]), **{k: v for k, v in g.items() if k != "file"}}
+        g = expand_gains_file(g)
         if self.estimator == "dcm" and self.controller in ("dflc", "fmrlc") and "set" not in g:
             g = {"set": "dcm", **g}  # gains tuned on estimates (docs/results.md)
         return g
@@ -425,6 +424,14 @@ class Scenario(BaseModel):
         """A copy flying ``controller`` instead (with per-controller ``[gains.<name>]``
         tables, that controller's applies; flat gains are kept as they are)."""
         return _validate({**self.model_dump(), "controller": controller}, "with_controller")
+
+
+def expand_gains_file(table: dict[str, Any]) -> dict[str, Any]:
+    """A gains table with ``file = "<path>"`` replaced by the file's entries, the entries
+    given beside it overriding them (unchanged without ``file``)."""
+    if "file" not in table:
+        return table
+    return {**_gains_file(table["file"]), **{k: v for k, v in table.items() if k != "file"}}
 
 
 def _gains_file(path: Any) -> dict[str, Any]:
