@@ -43,6 +43,8 @@ from ..state import IPHI, ITHETA, IZ, NX, UT
 from ..trajectory import PiecewiseQuintic, PoseTarget, mission_plan
 from . import _loop
 from ._log import F_SIZE, S_SIZE, assemble
+from .columns import COL
+from .envelope import Envelope, lost_radius
 from .plants import PLANT_KINDS, plant_constants, plant_id
 from .references import reference_id
 from .result import SimResult, divergence
@@ -277,6 +279,14 @@ class Engine:
             status = "diverged"
         log, full = assemble(self._full[:n_keep], self._stored, self.every, self.Tc,
                              self._p_true, self._has_arm)
+        if self._has_arm and not sc.is_rig:  # the envelope, over the full-rate EE error
+            verdict = Envelope(lost_radius(sc.sim.lost_radius, sc.estimator), sc.sim.lost_time,
+                               self.Tc, self.params).update(full, 0, full.shape[0])
+            if verdict is not None:
+                status, msg = "lost", verdict.message
+                same = full is log
+                log = log[log[:, COL["t"]] <= verdict.t + 1e-9 * self.Tc].copy()
+                full = log if same else full[:verdict.k + 1].copy()
         wall = time.perf_counter() - self._t_start
         return SimResult(status, msg, log, sc, self.params, self.plan, wall,  # type: ignore[arg-type]
                          self.events, self.holds, self.sensing,
