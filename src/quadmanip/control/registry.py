@@ -15,6 +15,8 @@ from .dflc import DFLCController
 from .external import ExternalController
 from .fbl import FBLController
 from .fmrlc import FMRLCController
+from .residual import ResidualDFLC, ResidualFBL, ResidualFMRLC
+from .setpoint import SetpointController
 
 __all__ = ["CONTROLLER_KINDS", "MISSION_CONTROLLERS", "kind_of", "by_name"]
 
@@ -25,6 +27,10 @@ CONTROLLER_KINDS: tuple[type[CompiledController], ...] = (
     FMRLCController,
     AttitudeController,
     ExternalController,
+    ResidualFBL,
+    ResidualDFLC,
+    ResidualFMRLC,
+    SetpointController,
 )
 
 #: The controllers a mission scenario may name (those flying the arm plant), in order.

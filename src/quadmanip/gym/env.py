@@ -1,0 +1,355 @@
+"""The end-effector environments (gymnasium ``Env``) on the compiled engine.
+
+See :class:`QuadmanipEnv` for the observation's slice table, the action modes and the
+options (``docs/gym.md``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+
+from ..control import make_controller
+from ..control.residual import residual_for
+from ..control.setpoint import SP_SIZE, SetpointController
+from ..errors import InputError
+from ..params import load_params
+from ..signals import STATUS_OK, STATUS_TEXT
+from ..sim.engine import Engine
+from ..sim.missions import MissionKnobs, random_mission
+from ..sim.scenario import Scenario
+from ..state import NU
+from ..sweep.spec import SweepError, _check_value, _Dist, _dist, apply_values
+from ._obs import ActionLimits, observation_layout, observe
+
+__all__ = ["ACTIONS", "REWARD_TERMS", "EEPickPlaceEnv", "EEReachEnv", "QuadmanipEnv"]
+
+#: Action modes and their sizes.
+ACTIONS: dict[str, int] = {"wrench": NU, "attitude": SP_SIZE, "residual": NU}
+#: Reward terms (per environment step) and their default weights.
+REWARD_TERMS: dict[str, float] = {
+    "position": 1.0,      # -|p_ee_d - p_ee| [m]
+    "orientation": 0.3,   # -|rotation vector of R_ee^T R_ee_d| [rad]
+    "action": 0.01,       # -mean(a^2) of the normalised action
+    "alive": 0.0,         # +1 per step
+    "crash": 10.0,        # -1 on the step that terminates
+}
+#: Status reported when the end effector leaves the envelope (see ``lost_distance``).
+LOST = "lost"
+
+
+def _err(msg: str) -> InputError:
+    return InputError(msg)
+
+
+class QuadmanipEnv(gym.Env[np.ndarray, np.ndarray]):
+    """An end-effector task of the aerial manipulator as a gymnasium ``Env``.
+
+    Each episode is a random mission (:func:`quadmanip.sim.missions.random_mission`,
+    drawn from the task's :class:`~quadmanip.sim.missions.MissionKnobs`) flown by
+    :class:`quadmanip.sim.engine.Engine`; one control sample is the simulator's
+    control period (1.8 ms), one environment step is ``action_repeat`` samples.
+
+    Observation (flat ``Box``, float32; slices declared once in
+    :func:`quadmanip.gym._obs.observation_layout`, ``env.layout.slice(name)``):
+
+    ===============  =====================  ==========================================
+    slice            size                   content
+    ===============  =====================  ==========================================
+    ``position``     3                      body CoM ``X, Y, Z`` in {I} [m]
+    ``attitude_6d``  6                      first two columns of ``R_IB`` (6-D)
+    ``velocity``     3                      inertial CoM velocity [m/s]
+    ``omega_b``      3                      body angular velocity in {B} [rad/s]
+    ``joints``       2                      ``theta1, theta2`` [rad]
+    ``joint_rates``  2                      [rad/s]
+    ``ee_pos_err``   3                      ``p_ee_d - p_ee`` in {I} [m]
+    ``ee_rot_err``   3                      rotation vector of ``R_ee^T R_ee_d`` [rad]
+    ``ref_ahead``    6 x len(horizon)       reference ``X, Y, Z`` minus the body's,
+                                            ``psi`` (wrapped), ``theta1, theta2`` minus
+                                            the state's, at ``t + h`` for each ``h``
+    ===============  =====================  ==========================================
+
+    The observation is of the true state (the estimator and sensor noise act on the
+    residual's inner controller only).  It stays finite after termination: a step
+    whose state is not finite returns the last finite observation.
+
+    Actions (flat ``Box`` in ``[-1, 1]``, float32; values outside are clipped,
+    NaN or a wrong shape raise :class:`~quadmanip.errors.InputError`):
+
+    ``"wrench"`` (6)
+        thrust over ``[T(pwm_min), T(pwm_max)]``, body torques over their authority,
+        joint torques over the servo limits (:class:`~quadmanip.gym._obs.ActionLimits`).
+    ``"attitude"`` (6)
+        thrust as above, ``phi_d, theta_d`` over ``+-max_tilt_d``, ``psi_d`` over
+        ``+-pi``, joint set-points over the joint limits, through the inner loops of
+        :class:`quadmanip.control.setpoint.SetpointController`.
+    ``"residual"`` (6)
+        ``a * residual_scale * half-range`` added to the command of ``controller``
+        (``fbl``, ``dflc``, ``fmrlc``) by :mod:`quadmanip.control.residual`; a zero
+        residual flies exactly ``simulate()`` of the same scenario.
+
+    Reward: ``sum_i w_i r_i`` over :data:`REWARD_TERMS` (weights by name in
+    ``reward_weights``), evaluated after each step.  ``terminated``: the engine
+    stopped (diverged: any non-OK status of :data:`quadmanip.signals.STATUS_TEXT`) or
+    the end effector is ``lost`` (``|p_ee_d - p_ee| > lost_distance``: the gym's own
+    envelope check).  ``truncated``: the mission's end or ``time_limit``.  ``info``:
+    ``t``, ``ee_pos_err``, ``ee_rot_err``, ``status`` and, at the episode's end,
+    ``summary`` (:meth:`quadmanip.sim.SimResult.summary` without the wall time and
+    real-time factor).
+
+    Parameters (``gymnasium.make`` keyword arguments)
+    ----------
+    action : {"wrench", "attitude", "residual"}
+    controller : {"fbl", "dflc", "fmrlc"}
+        The residual's inner controller (default ``"fmrlc"``).
+    reward_weights : mapping of str to float
+        Weights of :data:`REWARD_TERMS` by name (others keep their default).
+    action_repeat : int
+        Control samples per environment step (default 1).
+    randomize : mapping of str to distribution
+        Dotted scenario keys (``quadmanip.sweep.spec``: ``body.m``,
+        ``payload.0.mass``, ``rotors.0.K_F``, ``sensors.gyro.noise``, ``estimator``,
+        ...) to ``{"uniform": [lo, hi]}``, ``{"normal": [mean, std]}`` or
+        ``{"choice": [...]}``, drawn at each reset from the env's seeded generator.
+    time_limit : float
+        Episode length [s] (default: the mission's duration).
+    knobs : mapping
+        :class:`~quadmanip.sim.missions.MissionKnobs` overrides of the task's missions.
+    horizon : sequence of float
+        Look-ahead times of ``ref_ahead`` [s].
+    residual_scale : float
+        Residual range as a fraction of each input's half-range (default 0.2).
+    max_tilt_d : float
+        Attitude set-point range [rad] (default 0.5).
+    lost_distance : float
+        The envelope [m] (default 5).
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": []}
+    #: The task's mission knobs (subclasses).
+    task_knobs: ClassVar[dict[str, Any]] = {}
+    _OPTIONS: ClassVar[tuple[str, ...]] = (
+        "action", "controller", "reward_weights", "action_repeat", "randomize", "time_limit",
+        "knobs", "horizon", "residual_scale", "max_tilt_d", "lost_distance", "render_mode")
+
+    def __init__(self, action: str = "wrench", controller: str = "fmrlc",
+                 reward_weights: Mapping[str, float] | None = None, action_repeat: int = 1,
+                 randomize: Mapping[str, Any] | None = None, time_limit: float | None = None,
+                 knobs: Mapping[str, Any] | None = None,
+                 horizon: Sequence[float] = (0.1, 0.5, 1.0), residual_scale: float = 0.2,
+                 max_tilt_d: float = 0.5, lost_distance: float = 5.0,
+                 render_mode: str | None = None, **unknown: Any) -> None:
+        if unknown:
+            raise _err(f"{type(self).__name__}: unknown option {next(iter(unknown))!r} "
+                       f"(allowed: {', '.join(self._OPTIONS)})")
+        if action not in ACTIONS:
+            raise _err(f"action = {action!r}: allowed {', '.join(ACTIONS)}")
+        if controller not in ("fbl", "dflc", "fmrlc"):
+            raise _err(f"controller = {controller!r}: allowed fbl, dflc, fmrlc")
+        if render_mode is not None:
+            raise _err(f"render_mode = {render_mode!r}: no render modes (use `quadmanip "
+                       "animate` on the episode's log)")
+        w = dict(REWARD_TERMS)
+        for k, v in (reward_weights or {}).items():
+            if k not in REWARD_TERMS:
+                raise _err(f"reward_weights: unknown term {k!r} (allowed: "
+                           f"{', '.join(REWARD_TERMS)})")
+            if not (isinstance(v, int | float) and math.isfinite(v)):
+                raise _err(f"reward_weights.{k} = {v!r}: must be a finite number")
+            w[k] = float(v)
+        if isinstance(action_repeat, bool) or not isinstance(action_repeat, int) \
+                or action_repeat < 1:
+            raise _err(f"action_repeat = {action_repeat!r}: must be an integer >= 1")
+        for name, val in (("residual_scale", residual_scale), ("max_tilt_d", max_tilt_d),
+                          ("lost_distance", lost_distance)):
+            if not (isinstance(val, int | float) and math.isfinite(val) and val > 0):
+                raise _err(f"{name} = {val!r}: must be a finite number > 0")
+        if time_limit is not None and not (isinstance(time_limit, int | float)
+                                           and math.isfinite(time_limit) and time_limit > 0):
+            raise _err(f"time_limit = {time_limit!r}: must be a finite number > 0 [s]")
+        hz = np.asarray(horizon, dtype=float).ravel()
+        if hz.size < 1 or not np.all(np.isfinite(hz)) or np.any(hz < 0):
+            raise _err(f"horizon = {horizon!r}: a non-empty list of look-ahead times >= 0 [s]")
+        self.action_mode = action
+        self.controller_name = controller
+        self.weights = w
+        self.action_repeat = action_repeat
+        self.time_limit = None if time_limit is None else float(time_limit)
+        self.residual_scale = float(residual_scale)
+        self.max_tilt_d = float(max_tilt_d)
+        self.lost_distance = float(lost_distance)
+        self.render_mode = None
+        self.knobs = MissionKnobs.make(**(self.task_knobs | dict(knobs or {})
+                                          | {"controller": controller}))
+        self.params = load_params(self.knobs.params)
+        self.limits = ActionLimits(self.params)
+        self._scale = self.limits.scale() * self.residual_scale
+        self.horizons = hz
+        self.layout = observation_layout(hz.size)
+        self._off = np.array(self.layout.offsets, dtype=np.int64)
+        self.randomize = self._parse_randomize(randomize or {})
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (self.layout.size,),
+                                                np.float32)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (ACTIONS[action],), np.float32)
+        self._obs64 = np.zeros(self.layout.size)
+        self._last_obs = np.zeros(self.layout.size, dtype=np.float32)
+        self.engine: Engine | None = None
+        self.scenario: Scenario | None = None
+        self._k_limit = 0
+        self._draws: dict[str, Any] = {}
+
+    # ------------------------------------------------------------------ options
+    def _parse_randomize(self, spec: Mapping[str, Any]) -> dict[str, _Dist]:
+        base = random_mission(np.random.default_rng(0), self.knobs, params=self.params)
+        out = {}
+        for key, d in spec.items():
+            try:
+                dist = _dist(key, d)
+                probe = dist.args[0] if dist.kind == "choice" else float(dist.args[0])
+                _check_value(base, key, probe, f"randomize {key!r}")
+            except SweepError as err:
+                msg = str(err).replace("sweep.random.", "randomize ").replace("sweep key",
+                                                                              "randomize key")
+                raise InputError(msg) from None
+            out[key] = dist
+        return out
+
+    # ------------------------------------------------------------------ episode
+    def _build(self, rng: np.random.Generator) -> Engine:
+        sc = random_mission(rng, self.knobs, name=f"{type(self).__name__} episode",
+                            params=self.params)
+        self._draws = {k: d.draw(rng) for k, d in self.randomize.items()}
+        if self._draws:
+            sc = apply_values(sc, self._draws, "randomize")
+        self.scenario = sc
+        if self.action_mode == "residual":
+            inner = make_controller(sc.controller, sc.system_params(), sc.sim.control_period,
+                                    sc.controller_gains())
+            eng = Engine(sc, controller=residual_for(inner))
+        elif self.action_mode == "attitude":
+            eng = Engine(sc, controller=SetpointController(sc.system_params(),
+                                                           sc.sim.control_period))
+        else:
+            eng = Engine(sc, external=True)
+        n = eng.n_samples
+        if self.time_limit is not None:
+            n = min(n, int(math.floor(self.time_limit / eng.Tc + 1e-9)))
+        self._k_limit = max(1, n)
+        return eng
+
+    def _observe(self) -> tuple[np.ndarray, float, float]:
+        eng = self.engine
+        assert eng is not None and eng.plan is not None
+        ep, er = observe(eng._p_true, eng.x, eng.plan.breaks, eng.plan.coeffs, eng.t,
+                         self.horizons, self._off, self._obs64)
+        obs = self._obs64.astype(np.float32)
+        if not np.all(np.isfinite(obs)):
+            return self._last_obs.copy(), math.inf, math.inf
+        self._last_obs = obs
+        return obs.copy(), ep, er
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
+              ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Start an episode on a new random mission (``seed`` seeds the generator)."""
+        super().reset(seed=seed)
+        if options:
+            raise _err(f"reset(options=...): unknown option {next(iter(options))!r} (the "
+                       "environment takes its options at gymnasium.make)")
+        self.engine = self._build(self.np_random)
+        obs, ep, er = self._observe()
+        return obs, {"t": 0.0, "ee_pos_err": ep, "ee_rot_err": er, "status": "ok",
+                     "randomized": dict(self._draws)}
+
+    def _apply(self, a: np.ndarray) -> None:
+        eng = self.engine
+        assert eng is not None
+        ctrl = eng.controller
+        if self.action_mode == "wrench":
+            u = self.limits.wrench(a)
+            c = np.zeros(ctrl.cparams.size)
+            c[:NU] = u
+            ctrl.set_command(c)  # type: ignore[attr-defined]
+        elif self.action_mode == "residual":
+            ctrl.set_residual(a * self._scale)  # type: ignore[attr-defined]
+        else:
+            lim = self.limits
+            t0, t1 = lim.thrust
+            sp = np.empty(SP_SIZE)
+            sp[0] = t0 + 0.5 * (a[0] + 1.0) * (t1 - t0)
+            sp[1:3] = a[1:3] * self.max_tilt_d
+            sp[3] = a[3] * math.pi
+            lo, hi = lim.joints[:, 0], lim.joints[:, 1]
+            sp[4:6] = lo + 0.5 * (a[4:6] + 1.0) * (hi - lo)
+            ctrl.set_setpoint(sp)  # type: ignore[attr-defined]
+
+    def check_action(self, action: Any) -> np.ndarray:
+        """The action as float64 clipped to ``[-1, 1]``; :class:`InputError` naming a
+        wrong shape or a non-finite entry."""
+        a = np.asarray(action, dtype=np.float64)
+        n = self.action_space.shape[0]  # type: ignore[index]
+        if a.shape != (n,):
+            raise _err(f"action: shape {a.shape}, expected ({n},) for action = "
+                       f"{self.action_mode!r}")
+        if not np.all(np.isfinite(a)):
+            i = int(np.flatnonzero(~np.isfinite(a))[0])
+            raise _err(f"action[{i}] = {a[i]}: must be finite (normalised to [-1, 1])")
+        return np.clip(a, -1.0, 1.0)
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """Hold ``action`` for ``action_repeat`` control samples."""
+        eng = self.engine
+        if eng is None:
+            raise _err("step() before reset()")
+        a = self.check_action(action)
+        self._apply(a)
+        n = min(self.action_repeat, self._k_limit - eng.k)
+        status = eng.advance(n)
+        obs, ep, er = self._observe()
+        st = "ok" if status == STATUS_OK else STATUS_TEXT.get(status, str(status))
+        terminated = status != STATUS_OK
+        if not terminated and ep > self.lost_distance:
+            terminated, st = True, LOST
+        truncated = not terminated and eng.k >= self._k_limit
+        terms = {"position": -ep if math.isfinite(ep) else -self.lost_distance,
+                 "orientation": -er if math.isfinite(er) else -math.pi,
+                 "action": -float(np.mean(a * a)), "alive": 1.0,
+                 "crash": -1.0 if terminated else 0.0}
+        reward = float(sum(self.weights[k] * v for k, v in terms.items()))
+        info: dict[str, Any] = {"t": eng.t, "ee_pos_err": ep, "ee_rot_err": er, "status": st}
+        if terminated or truncated:
+            summ = eng.result().summary()
+            for k in ("wall_time_s", "realtime_factor"):  # not reproducible
+                summ.pop(k, None)
+            summ["status"] = st if st == LOST else summ.get("status")
+            info["summary"] = summ
+        return obs, reward, terminated, truncated, info
+
+
+class EEReachEnv(QuadmanipEnv):
+    """Reach and hold one end-effector pose (``quadmanip/EEReach-v0``).
+
+    One target 0-3 m away horizontally, end effector at 0.5-5 m altitude, a 3-6 s
+    hold after arrival, no payload.  Options, observation and actions:
+    :class:`QuadmanipEnv`.
+    """
+
+    task_knobs: ClassVar[dict[str, Any]] = {
+        "targets": (1, 1), "payloads": (0, 0), "distance": (0.0, 3.0),
+        "altitude": (0.5, 5.0), "hold": (3.0, 6.0)}
+
+
+class EEPickPlaceEnv(QuadmanipEnv):
+    """Carry a payload through a pick and a place (``quadmanip/EEPickPlace-v0``).
+
+    Two targets 0-5 m apart horizontally: the payload (0.05-0.25 kg, not in the
+    observation: unknown to the policy) is picked in the first hold and placed in
+    the second.  Options, observation and actions: :class:`QuadmanipEnv`.
+    """
+
+    task_knobs: ClassVar[dict[str, Any]] = {
+        "targets": (2, 2), "payloads": (1, 1), "distance": (0.0, 5.0),
+        "altitude": (0.5, 5.0)}

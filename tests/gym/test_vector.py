@@ -1,0 +1,59 @@
+"""make_vec equals gymnasium's SyncVectorEnv (next-step autoreset)."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.vector import SyncVectorEnv
+
+import quadmanip.gym  # noqa: F401
+from quadmanip.errors import InputError
+from quadmanip.gym import make_vec
+
+# episodes of 0.5 s and a tight envelope: every env resets several times (both
+# truncations and terminations) in the steps below.  The issue's 64 x 2000 check is run
+# by hand (docs/gym.md).
+OPTS = {"action": "wrench", "action_repeat": 10, "time_limit": 0.5, "lost_distance": 0.3}
+N_ENVS, N_STEPS = 3, 120
+
+
+def test_vector_equals_sync():
+    ours = make_vec("quadmanip/EEReach-v0", N_ENVS, **OPTS)
+    ref = SyncVectorEnv([lambda: gym.make("quadmanip/EEReach-v0", **OPTS)
+                         for _ in range(N_ENVS)])
+    o1, _ = ours.reset(seed=11)
+    o2, _ = ref.reset(seed=11)
+    np.testing.assert_array_equal(o1, o2)
+    rng = np.random.default_rng(4)
+    e0 = ours.envs[0]
+    t0, t1 = e0.limits.thrust
+    hover = 2 * (e0.params.total_mass * e0.params.environment.g - t0) / (t1 - t0) - 1
+    n_term = n_trunc = 0
+    for _ in range(N_STEPS):
+        a = rng.uniform(-1, 1, (N_ENVS, 6)).astype(np.float32)
+        a[0] = 0.0  # env 0 hovers (its episodes are truncated), the others crash
+        a[0, 0] = hover
+        r1 = ours.step(a)
+        r2 = ref.step(a)
+        for x, y in zip(r1[:4], r2[:4], strict=True):
+            np.testing.assert_array_equal(x, y)
+        assert r1[4].keys() == r2[4].keys()
+        for k in ("t", "ee_pos_err", "status"):
+            np.testing.assert_array_equal(r1[4][k], r2[4][k])
+        n_term += int(r1[2].sum())
+        n_trunc += int(r1[3].sum())
+    assert n_term > 0 and n_trunc > 0
+    ours.close()
+    ref.close()
+
+
+def test_make_vec_errors():
+    with pytest.raises(InputError, match="unknown id 'quadmanip/Nope-v0'"):
+        make_vec("quadmanip/Nope-v0", 2)
+    with pytest.raises(InputError, match="num_envs = 0"):
+        make_vec("quadmanip/EEReach-v0", 0)
+    v = make_vec("quadmanip/EEReach-v0", 2, **OPTS)
+    v.reset(seed=0)
+    with pytest.raises(InputError, match=r"actions: shape \(6,\)"):
+        v.step(np.zeros(6))
