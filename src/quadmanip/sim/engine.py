@@ -99,6 +99,20 @@ def prepare(scenario: Scenario, controller: CompiledController | None = None) ->
     return _Prepared(scenario, params, plan, ctrl, events, holds, ev_t, ev_m, x0)
 
 
+def _entry_point(args: tuple[Any, ...]) -> Callable[..., tuple[int, int, int]]:
+    """The compiled entry of :func:`~quadmanip.sim._loop.run_chunk` for these arguments
+    (kinds as literals).  Calling the dispatcher with the kinds as plain ints re-types
+    the call for ``numba.literally`` every time: ~90 ms per call measured (a chunk of
+    one sample, :meth:`Engine.step`), against ~15 us for the entry; a chunk of ~1 s
+    hid it.  Falls back to the dispatcher if the signature is not found."""
+    from numba.core import types
+
+    rc = _loop.run_chunk
+    sig = tuple([types.literal(a) for a in args[:3]] + [rc.typeof_pyval(a) for a in args[3:]])
+    cres = rc.overloads.get(sig)
+    return cres.entry_point if cres is not None else rc
+
+
 def _guard_limits(sc: Scenario) -> np.ndarray:
     g = np.empty(G_SIZE)
     g[G_TILT], g[G_POS], g[G_SPEED], g[G_RATE] = (sc.sim.max_tilt, sc.sim.max_position,
@@ -216,6 +230,7 @@ class Engine:
         self.status = STATUS_OK
         self._k_end = -1
         self._var = -1
+        self._entry: Callable[..., tuple[int, int, int]] | None = None
 
     @property
     def t(self) -> float:
@@ -236,9 +251,14 @@ class Engine:
         pk, rk, ck = self._kinds
         while self.k < stop and self.status == STATUS_OK:
             k1 = min(stop, self.k + chunk)
-            status, k_end, var = _loop.run_chunk(
-                pk, rk, ck, self.k, k1, self._clock, self._plant, self._events, self._sense,
-                self._reference, self._ctrl, self._alloc, self._guard, self.mem, self._log)
+            args = (pk, rk, ck, self.k, k1, self._clock, self._plant, self._events,
+                    self._sense, self._reference, self._ctrl, self._alloc, self._guard,
+                    self.mem, self._log)
+            if self._entry is None:
+                status, k_end, var = _loop.run_chunk(*args)
+                self._entry = _entry_point(args)
+            else:
+                status, k_end, var = self._entry(*args)
             self.status, self._k_end, self._var = status, k_end, var
             if progress is not None:
                 progress(min(1.0, k1 / self.n_samples))
