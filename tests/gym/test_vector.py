@@ -18,8 +18,9 @@ OPTS = {"action": "wrench", "action_repeat": 10, "time_limit": 0.5, "lost_distan
 N_ENVS, N_STEPS = 3, 120
 
 
-def test_vector_equals_sync():
-    ours = make_vec("quadmanip/EEReach-v0", N_ENVS, **OPTS)
+@pytest.mark.parametrize("batched", [True, False])
+def test_vector_equals_sync(batched):
+    ours = make_vec("quadmanip/EEReach-v0", N_ENVS, batched=batched, **OPTS)
     ref = SyncVectorEnv([lambda: gym.make("quadmanip/EEReach-v0", **OPTS)
                          for _ in range(N_ENVS)])
     o1, _ = ours.reset(seed=11)
@@ -39,8 +40,12 @@ def test_vector_equals_sync():
         for x, y in zip(r1[:4], r2[:4], strict=True):
             np.testing.assert_array_equal(x, y)
         assert r1[4].keys() == r2[4].keys()
-        for k in ("t", "ee_pos_err", "status"):
+        for k in ("t", "ee_pos_err", "ee_rot_err", "status", "_t", "_status"):
             np.testing.assert_array_equal(r1[4][k], r2[4][k])
+        if "summary" in r2[4]:
+            np.testing.assert_array_equal(r1[4]["_summary"], r2[4]["_summary"])
+            np.testing.assert_array_equal(r1[4]["summary"]["status"],
+                                          r2[4]["summary"]["status"])
         n_term += int(r1[2].sum())
         n_trunc += int(r1[3].sum())
     assert n_term > 0 and n_trunc > 0
