@@ -63,6 +63,18 @@ def batch_step(pk, rk, ck, bundles, k0, k1, horizons, off, tc, status, k_end, va
         er[i] = e2
 
 
+def _entry_point(args: tuple[Any, ...]) -> Any:
+    """:func:`batch_step`'s compiled entry for these arguments: as
+    :func:`quadmanip.sim.engine._entry_point`, the dispatcher re-types a
+    ``literally`` call every time (~90 ms measured) -- the entry skips that."""
+    from numba.core import types
+
+    sig = tuple([types.literal(a) for a in args[:3]]
+                + [batch_step.typeof_pyval(a) for a in args[3:]])
+    cres = batch_step.overloads.get(sig)
+    return cres.entry_point if cres is not None else batch_step
+
+
 def _bundles(env: QuadmanipEnv) -> tuple[Any, ...]:
     e = env.engine
     assert e is not None
@@ -86,6 +98,7 @@ class QuadmanipVectorEnv(VectorEnv):
     def __init__(self, envs: list[QuadmanipEnv], batched: bool = True) -> None:
         self.batched = batched
         self._list: Any = None
+        self._entry: Any = None
         if not envs:
             raise InputError("num_envs = 0: must be >= 1")
         self.envs = envs
@@ -204,42 +217,52 @@ class QuadmanipVectorEnv(VectorEnv):
         ep = np.zeros(n)
         er = np.zeros(n)
         pk, rk, ck = e0.engine._kinds  # type: ignore[union-attr]
-        batch_step(pk, rk, ck, self._list, k0, k1, e0.horizons, e0._off, e0.engine.Tc,
-                   status, k_end, var, obs64, ep, er)
+        args = (pk, rk, ck, self._list, k0, k1, e0.horizons, e0._off,
+                e0.engine.Tc, status, k_end, var, obs64, ep, er)  # type: ignore[union-attr]
+        if self._entry is None:
+            batch_step(*args)
+            self._entry = _entry_point(args)
+        else:
+            self._entry(*args)
         stepped = ~reset
+        ran = k0 >= 0
         obs32 = obs64.astype(np.float32)
-        status_txt = np.full(n, None, dtype=object)
+        fin = np.all(np.isfinite(obs32), axis=1)
+        eng_status = np.zeros(n, dtype=np.int64)
+        ks = np.zeros(n, dtype=np.int64)
         for i, env in enumerate(self.envs):
             if reset[i]:
                 continue
             eng = env.engine
             assert eng is not None
-            if k0[i] >= 0:
+            if ran[i]:
                 eng.status, eng._k_end, eng._var = int(status[i]), int(k_end[i]), int(var[i])
                 if status[i] == STATUS_OK:
                     eng.k = int(k1[i])
+                if fin[i]:
+                    env._last_obs = obs32[i].copy()
+                else:
+                    obs32[i] = env._last_obs
+                    ep[i] = er[i] = np.inf
             else:  # nothing to run (stopped engine, or at the limit): observe as it is
                 obs32[i], ep[i], er[i] = env._observe()
-            st = eng.status
-            status_txt[i] = "ok" if st == STATUS_OK else STATUS_TEXT.get(st, str(st))
-            if k0[i] < 0:
-                pass
-            elif np.all(np.isfinite(obs32[i])):
-                env._last_obs = obs32[i].copy()
-            else:
-                obs32[i] = env._last_obs
-                ep[i] = er[i] = np.inf
+            eng_status[i] = eng.status
+            ks[i] = eng.k
+        status_txt = np.full(n, "ok", dtype=object)
+        for i in np.flatnonzero(eng_status != STATUS_OK):
+            st = int(eng_status[i])
+            status_txt[i] = STATUS_TEXT.get(st, str(st))
+        eng_ok = eng_status == STATUS_OK
+        limits = np.array([e._k_limit for e in self.envs])
         w = e0.weights
-        eng_ok = np.array([e.engine.status == STATUS_OK for e in self.envs])  # type: ignore[union-attr]
         term = stepped & ~eng_ok
         lost = stepped & eng_ok & (ep > e0.lost_distance)
         status_txt[lost] = LOST
         term |= lost
-        at_end = np.array([e.engine.k >= e._k_limit for e in self.envs])  # type: ignore[union-attr]
-        trunc = stepped & ~term & at_end
+        trunc = stepped & ~term & (ks >= limits)
         pos = np.where(np.isfinite(ep), -ep, -e0.lost_distance)
         ori = np.where(np.isfinite(er), -er, -np.pi)
-        act = -np.array([float(np.mean(r * r)) for r in a])
+        act = -np.mean(a * a, axis=1)  # the same sums, in the same order, as per row
         crash = np.where(term, -1.0, 0.0)
         reward = (((((0 + w["position"] * pos) + w["orientation"] * ori)
                     + w["action"] * act) + w["alive"] * 1.0) + w["crash"] * crash)
@@ -249,7 +272,7 @@ class QuadmanipVectorEnv(VectorEnv):
             self._list[i] = _bundles(self.envs[i])
             infos = self._add_info(infos, info, i)
         mask = np.ones(n, dtype=np.bool_)
-        t = np.array([e.engine.t for e in self.envs])  # type: ignore[union-attr]
+        t = ks * e0.engine.Tc  # type: ignore[union-attr]  (Engine.t = k Tc)
         for key, arr in (("t", t), ("ee_pos_err", ep), ("ee_rot_err", er),
                          ("status", status_txt)):
             if key in infos:  # reset rows are filled already
