@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -13,9 +15,10 @@ from quadmanip.gym import make_vec
 
 # episodes of 0.5 s and a tight envelope: every env resets several times (both
 # truncations and terminations) in the steps below.  The 64 x 2000 check is run
-# by hand (docs/gym.md).
+# by hand: QUADMANIP_GYM_VEC=64x2000 python -m pytest tests/gym/test_vector.py
+# (docs/gym.md).
 OPTS = {"action": "wrench", "action_repeat": 10, "time_limit": 0.5, "lost_distance": 0.3}
-N_ENVS, N_STEPS = 3, 120
+N_ENVS, N_STEPS = (int(v) for v in os.environ.get("QUADMANIP_GYM_VEC", "3x120").split("x"))
 
 
 @pytest.mark.parametrize("batched", [True, False])

@@ -112,7 +112,7 @@ class QuadmanipEnv(gym.Env[np.ndarray, np.ndarray]):
         Control samples per environment step (default 1).
     randomize : mapping of str to distribution
         Dotted scenario keys (``quadmanip.sweep.spec``: ``body.m``,
-        ``payload.0.mass``, ``rotors.0.K_F``, ``sensors.gyro.noise``, ``estimator``,
+        ``payload.0.mass``, ``rotors.1.K_F``, ``sensors.gyro.noise_density``, ``estimator``,
         ...) to ``{"uniform": [lo, hi]}``, ``{"normal": [mean, std]}`` or
         ``{"choice": [...]}``, drawn at each reset from the env's seeded generator.
     time_limit : float
@@ -127,6 +127,9 @@ class QuadmanipEnv(gym.Env[np.ndarray, np.ndarray]):
         Attitude set-point range [rad] (default 0.5).
     lost_distance : float
         The envelope [m] (default 5).
+    render_mode : str, optional
+        Accepted for wrappers; nothing is rendered (``quadmanip animate`` renders an
+        episode's log).
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": []}
@@ -150,9 +153,9 @@ class QuadmanipEnv(gym.Env[np.ndarray, np.ndarray]):
             raise _err(f"action = {action!r}: allowed {', '.join(ACTIONS)}")
         if controller not in ("fbl", "dflc", "fmrlc"):
             raise _err(f"controller = {controller!r}: allowed fbl, dflc, fmrlc")
-        if render_mode is not None:
-            raise _err(f"render_mode = {render_mode!r}: no render modes (use `quadmanip "
-                       "animate` on the episode's log)")
+        # no render modes (``quadmanip animate`` renders an episode's log); a mode asked
+        # for by a wrapper (stable-baselines3 asks for "rgb_array") is accepted and
+        # render() returns None
         w = dict(REWARD_TERMS)
         for k, v in (reward_weights or {}).items():
             if k not in REWARD_TERMS:
@@ -182,7 +185,7 @@ class QuadmanipEnv(gym.Env[np.ndarray, np.ndarray]):
         self.residual_scale = float(residual_scale)
         self.max_tilt_d = float(max_tilt_d)
         self.lost_distance = float(lost_distance)
-        self.render_mode = None
+        self.render_mode = render_mode
         self.knobs = MissionKnobs.make(**(self.task_knobs | dict(knobs or {})
                                           | {"controller": controller}))
         self.params = load_params(self.knobs.params)
@@ -217,6 +220,10 @@ class QuadmanipEnv(gym.Env[np.ndarray, np.ndarray]):
                 raise InputError(msg) from None
             out[key] = dist
         return out
+
+    def render(self) -> None:
+        """Nothing to render (module docstring)."""
+        return None
 
     # ------------------------------------------------------------------ episode
     def _build(self, rng: np.random.Generator) -> Engine:
