@@ -17,7 +17,8 @@ pytest.importorskip("pynmeagps", reason="needs pynmeagps ([hw] extra)")
 
 
 @pytest.mark.parametrize("args, field", [
-    (["--plant", "step"], "--plant"),
+    (["--plant", "kalman"], "--plant"),
+    (["rig_roll", "--plant", "step"], "--plant"),
     (["--baud", "10"], "--baud"),
     (["--byte-error-rate", "1.5"], "--byte-error-rate"),
     (["--duration", "-1"], "--duration"),

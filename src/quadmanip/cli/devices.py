@@ -18,9 +18,9 @@ from ..sim import BUILTIN_SCENARIOS
 
 err = Console(stderr=True, soft_wrap=True)
 
-#: Plants the devices can run on today; closed-loop stepping comes with the engine's
-#: real-time stepping interface.
-PLANTS = ("replay",)
+#: Plants the devices can run on: a replay of a simulated run, or the engine stepping in
+#: real time under the commands (``quadmanip.links.step``).
+PLANTS = ("replay", "step")
 
 
 def devices_cmd(
@@ -28,7 +28,9 @@ def devices_cmd(
         help=f"scenario TOML file or built-in name ({', '.join(BUILTIN_SCENARIOS)})")] = "thesis",
     plant: Annotated[str, typer.Option(
         help="replay: fly the scenario in the simulator first, then replay its true state "
-             "in real time (commands are received and counted, not applied)")] = "replay",
+             "in real time (commands are received and counted, not applied); step: the "
+             "simulator steps in real time and applies MSP_SET_MOTOR and the SSC-32 "
+             "outputs as they arrive")] = "replay",
     controller: Annotated[str | None, typer.Option(
         help=f"override the scenario's controller ({', '.join(CONTROLLERS)})")] = None,
     duration: Annotated[float | None, typer.Option(
@@ -56,12 +58,12 @@ def devices_cmd(
     from ..links.nmea import require_pynmeagps
     from ..links.plant import ReplayPlant
     from ..links.rig import RigLines, VirtualRig
+    from ..links.step import StepPlant
     from ..sim import load_scenario, simulate
 
     require_pynmeagps()
     if plant not in PLANTS:
-        raise InputError(f"--plant {plant!r}: allowed values are {', '.join(PLANTS)} "
-                         "(closed-loop stepping needs the engine's real-time interface)")
+        raise InputError(f"--plant {plant!r}: allowed values are {', '.join(PLANTS)}")
     if controller is not None and controller not in CONTROLLERS:
         raise InputError(f"--controller {controller!r}: allowed values are "
                          f"{', '.join(CONTROLLERS)}")
@@ -85,13 +87,20 @@ def devices_cmd(
     sc = load_scenario(scenario)
     if controller is not None:
         sc = sc.with_controller(controller)
-    err.print(escape(f"flying {sc.name} [{sc.controller}] to replay ..."), highlight=False)
-    res = simulate(sc)
-    if not res.stable:
-        err.print(f"note: the run diverged ({escape(res.message)}); replaying up to then",
-                  highlight=False)
-    src = ReplayPlant.from_result(res, time_scale=time_scale)
-    t_stop = src.t_end if duration is None else src.now() + duration
+    if plant == "step":
+        if sc.is_rig:
+            raise InputError(f"--plant step: scenario {sc.name!r} is a rig; the step plant "
+                             "flies missions")
+        src: ReplayPlant | StepPlant = StepPlant(sc, time_scale=time_scale)
+        t_end = sc.duration
+    else:
+        err.print(escape(f"flying {sc.name} [{sc.controller}] to replay ..."), highlight=False)
+        res = simulate(sc)
+        if not res.stable:
+            err.print(f"note: the run diverged ({escape(res.message)}); replaying up to then",
+                      highlight=False)
+        src = ReplayPlant.from_result(res, time_scale=time_scale)
+        t_end = src.t_end
 
     stop = threading.Event()
     code = {"rc": 0}
@@ -104,11 +113,16 @@ def devices_cmd(
     try:
         rng = np.random.default_rng(sc.sensors.seed if seed is None else seed)
         with VirtualRig(src, rng=rng, lines=lines, suite=sc.sensors.suite()) as rig:
+            if isinstance(src, StepPlant):
+                src.start()
+            t_stop = t_end if duration is None else min(t_end, src.now() + duration)
             for kind, path in rig.paths.items():
                 sys.stdout.write(f"{kind} {path}\n")
                 sys.stdout.flush()
             try:
                 while not stop.is_set() and src.now() < t_stop:
+                    if isinstance(src, StepPlant) and src.done:
+                        break
                     failed = rig.failed()
                     if failed:
                         k, e = next(iter(failed.items()))
@@ -121,8 +135,14 @@ def devices_cmd(
                 err.print(f"{kind}: rx {st['rx']['bytes']} B, tx {st['tx']['bytes']} B, "
                           f"frames {dec.get('frames', 0)}, dropped {dec.get('dropped_bytes', 0)}"
                           f" B, checksum errors {dec.get('checksum_errors', 0)}", highlight=False)
-            err.print(f"commands: {len(src.motor_log)} motor, {src.servo_moves} servo "
-                      "(received, not applied: replay)", highlight=False)
+            if isinstance(src, StepPlant):
+                src.close()
+                err.print(f"commands: {len(src.motor_log)} motor, {src.servo_moves} servo "
+                          f"(applied); plant steps {src.steps}, late {src.late_steps}; "
+                          f"{src.result().status}", highlight=False)
+            else:
+                err.print(f"commands: {len(src.motor_log)} motor, {src.servo_moves} servo "
+                          "(received, not applied: replay)", highlight=False)
     finally:
         signal.signal(signal.SIGTERM, old)
     if code["rc"]:

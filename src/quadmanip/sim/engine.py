@@ -106,6 +106,23 @@ def _guard_limits(sc: Scenario) -> np.ndarray:
     return g
 
 
+def _compiled_chunk(kinds: tuple[int, int, int], bundles: tuple) -> Callable | None:
+    """The compiled ``run_chunk`` for these kinds and bundle types, once it exists.
+
+    Calling the dispatcher re-types its ``literally`` arguments on every call: 1-4 s a
+    call measured on the loaded 2-core machine, harmless once per 1-s chunk but fatal for
+    :meth:`Engine.step` in real time; the specialisation's entry point costs ~6 us a sample.
+    """
+    import numba
+
+    types = tuple(numba.typeof(b) for b in bundles)
+    for sig, cres in _loop.run_chunk.overloads.items():
+        if (tuple(getattr(t, "literal_value", None) for t in sig[:3]) == kinds
+                and tuple(sig[5:]) == types):
+            return cres.entry_point
+    return None
+
+
 class Engine:
     """One vehicle's simulation: its bundles, the loop's position, and the driver.
 
@@ -216,6 +233,7 @@ class Engine:
         self.status = STATUS_OK
         self._k_end = -1
         self._var = -1
+        self._entry: Callable[..., tuple[int, int, int]] | None = None
 
     @property
     def t(self) -> float:
@@ -236,9 +254,12 @@ class Engine:
         pk, rk, ck = self._kinds
         while self.k < stop and self.status == STATUS_OK:
             k1 = min(stop, self.k + chunk)
-            status, k_end, var = _loop.run_chunk(
-                pk, rk, ck, self.k, k1, self._clock, self._plant, self._events, self._sense,
-                self._reference, self._ctrl, self._alloc, self._guard, self.mem, self._log)
+            bundles = (self._clock, self._plant, self._events, self._sense, self._reference,
+                       self._ctrl, self._alloc, self._guard, self.mem, self._log)
+            run = self._entry if self._entry is not None else _loop.run_chunk
+            status, k_end, var = run(pk, rk, ck, self.k, k1, *bundles)
+            if self._entry is None:
+                self._entry = _compiled_chunk(self._kinds, bundles)
             self.status, self._k_end, self._var = status, k_end, var
             if progress is not None:
                 progress(min(1.0, k1 / self.n_samples))
