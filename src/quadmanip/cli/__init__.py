@@ -78,6 +78,10 @@ app.command("sweep")(sweep_cmd)
 from .devices import devices_cmd  # noqa: E402
 
 app.command("devices")(devices_cmd)
+from .hil import fly_cmd, hil_cmd  # noqa: E402
+
+app.command("fly")(fly_cmd)
+app.command("hil")(hil_cmd)
 # --- end of subcommand registrations ---
 
 err_console = Console(stderr=True, soft_wrap=True)  # one-line errors stay one line

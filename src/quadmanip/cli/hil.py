@@ -1,0 +1,177 @@
+"""``quadmanip fly`` (flight software on serial ports) and ``quadmanip hil`` (it against the
+virtual devices on the closed-loop plant)."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+from rich.markup import escape
+
+from .._validate import scalar
+from ..control import CONTROLLERS
+from ..errors import InputError
+from ..sim import BUILTIN_SCENARIOS
+
+err = Console(stderr=True, soft_wrap=True)
+
+#: Exit code of a failsafe in flight (docs/hardware.md; beside 2 bad input, 3 diverged).
+EXIT_FAILSAFE = 4
+
+_SC_HELP = f"scenario TOML file or built-in name ({', '.join(BUILTIN_SCENARIOS)})"
+
+
+def _scenario(src: str, controller: str | None):
+    from ..sim import load_scenario
+
+    if controller is not None and controller not in CONTROLLERS:
+        raise InputError(f"--controller {controller!r}: allowed values are "
+                         f"{', '.join(CONTROLLERS)}")
+    sc = load_scenario(src)
+    if sc.is_rig:
+        raise InputError(f"scenario {sc.name!r}: a rig; fly and hil fly missions")
+    return sc.with_controller(controller) if controller is not None else sc
+
+
+def _failsafe(exc) -> None:
+    err.print(f"FAILSAFE at t = {exc.t:.3f} s: {escape(exc.cause)} (motors idle sent)",
+              highlight=False)
+    raise typer.Exit(EXIT_FAILSAFE)
+
+
+def fly_cmd(
+    scenario: Annotated[str, typer.Argument(help=_SC_HELP)] = "thesis_dcm",
+    port_fc: Annotated[str, typer.Option(help="MultiWii board's MSP port")] = "",
+    port_servo: Annotated[str, typer.Option(help="SSC-32 port")] = "",
+    port_gps: Annotated[str, typer.Option(help="GPS (NMEA) port")] = "",
+    telemetry: Annotated[str | None, typer.Option(help="telemetry port (XBee)")] = None,
+    controller: Annotated[str | None, typer.Option(
+        help=f"override the scenario's controller ({', '.join(CONTROLLERS)})")] = None,
+    duration: Annotated[float | None, typer.Option(help="plant seconds to fly")] = None,
+    time_scale: Annotated[float, typer.Option(help="plant seconds per wall second")] = 1.0,
+    baud: Annotated[int, typer.Option(help="board and servo baud rate")] = 1_000_000,
+    sensor_timeout: Annotated[float, typer.Option(
+        help="wall seconds without an IMU reply before the failsafe")] = 0.2,
+) -> None:
+    """Run the flight loop at the control period against serial ports; a failsafe (sensor
+    timeout, port lost) logs its cause and exits 4."""
+    from ..flight import FlightFailsafe, FlightPorts, FlightSoftware
+
+    for name, v in (("--port-fc", port_fc), ("--port-servo", port_servo),
+                    ("--port-gps", port_gps)):
+        if not v:
+            raise InputError(f"{name}: a serial port path is required")
+    scalar("--time-scale", time_scale, lo=0.0, lo_open=True)
+    scalar("--sensor-timeout", sensor_timeout, lo=0.0, lo_open=True)
+    sc = _scenario(scenario, controller)
+    dur = sc.duration if duration is None else scalar("--duration", duration, lo=0.0,
+                                                       lo_open=True)
+    fs = FlightSoftware(sc, FlightPorts(port_fc, port_servo, port_gps, telemetry, baud),
+                        time_scale=time_scale, sensor_timeout=sensor_timeout)
+    try:
+        rep = fs.run(dur)
+    except FlightFailsafe as exc:
+        _failsafe(exc)
+    err.print(f"flew {rep.cycles} cycles, late {rep.late} ({100 * rep.late_fraction:.2f} %), "
+              f"GPS fixes {rep.gps_fixes}", highlight=False)
+
+
+def hil_cmd(
+    scenario: Annotated[str, typer.Argument(help=_SC_HELP)] = "thesis_dcm",
+    duration: Annotated[float | None, typer.Option(help="plant seconds to fly")] = None,
+    controller: Annotated[str | None, typer.Option(
+        help=f"override the scenario's controller ({', '.join(CONTROLLERS)})")] = None,
+    time_scale: Annotated[float, typer.Option(help="plant seconds per wall second")] = 1.0,
+    out: Annotated[Path | None, typer.Option(help="output folder")] = None,
+    byte_error_rate: Annotated[float, typer.Option(
+        help="probability of a flipped bit per byte on every line")] = 0.0,
+    gps_outage: Annotated[tuple[float, float], typer.Option(
+        help="GPS reports no fix from START for LENGTH plant seconds")] = (0.0, 0.0),
+    pull_port: Annotated[tuple[str, float] | None, typer.Option(
+        help="close device KIND's pty (fc, servo, gps) at plant time T (failsafe test)")] = None,
+    seed: Annotated[int, typer.Option(help="seed of the sensor noise and line faults")] = 0,
+) -> None:
+    """Hardware in the loop: the virtual devices on the simulator stepping in real time,
+    and the flight software flying against them over the pseudo-terminals."""
+    import threading
+
+    import numpy as np
+    from pydantic import ValidationError
+
+    from ..atomic import atomic_folder, check_output
+    from ..flight import FlightFailsafe, FlightPorts, FlightSoftware
+    from ..links.line import GPS_BAUD, LineSpec
+    from ..links.rig import RigLines, VirtualRig
+    from ..links.step import StepPlant
+
+    sc = _scenario(scenario, controller)
+    dur = sc.duration if duration is None else min(sc.duration, scalar(
+        "--duration", duration, lo=0.0, lo_open=True))
+    scalar("--time-scale", time_scale, lo=0.0, lo_open=True)
+    try:
+        spec = LineSpec(byte_error_rate=byte_error_rate)
+    except ValidationError as exc:
+        raise InputError(f"--byte-error-rate = {byte_error_rate}: "
+                         f"{exc.errors()[0]['msg']}") from None
+    if pull_port is not None and pull_port[0] not in ("fc", "servo", "gps"):
+        raise InputError(f"--pull-port {pull_port[0]!r}: allowed kinds are fc, servo, gps")
+    out_dir = check_output(out if out is not None else Path("runs") / f"{sc.name}-hil",
+                           kind="folder", what="--out")
+    lines = RigLines(fc=spec, servo=spec, gps=spec.model_copy(update={"baud": GPS_BAUD}))
+    plant = StepPlant(sc, time_scale=time_scale)
+    fs = FlightSoftware(sc, FlightPorts("", "", ""), time_scale=time_scale)
+    failsafe = None
+    with VirtualRig(plant, rng=np.random.default_rng(seed), lines=lines,
+                    suite=sc.sensors.suite()) as rig:
+        p = rig.paths
+        fs.ports = FlightPorts(p["fc"], p["servo"], p["gps"])
+        if gps_outage[1] > 0:
+            gdev = rig.devices["gps"]
+            threading.Timer(gps_outage[0] / time_scale,
+                            lambda: gdev.outage(gps_outage[0] + gps_outage[1])).start()
+        if pull_port is not None:
+            dev = rig.devices[pull_port[0]]
+            threading.Timer(pull_port[1] / time_scale, dev.close).start()
+        for kind, path in p.items():
+            sys.stdout.write(f"{kind} {path}\n")
+        sys.stdout.flush()
+        plant.start()
+        try:
+            rep = fs.run(dur)
+        except FlightFailsafe as exc:
+            failsafe, rep = exc, exc.report  # type: ignore[attr-defined]
+        plant.close()
+        stats = rig.link_stats()
+    res = plant.result()
+    links = {}
+    for kind, st in stats.items():
+        dec = st["decoder"]
+        links[kind] = {"bytes_to_device": st["rx"]["bytes"], "bytes_from_device": st["tx"]["bytes"],
+                       "frames": dec.get("frames", 0), "dropped": dec.get("dropped_bytes", 0),
+                       "checksum_errors": dec.get("checksum_errors", 0)}
+    late = {"count": rep.late, "fraction": rep.late_fraction, "cycles": rep.cycles,
+            "plant_steps_late": plant.late_steps, "plant_steps": plant.steps}
+    xh = np.array(rep.x_hat) if rep.x_hat else np.zeros((0, 17))
+    with atomic_folder(out_dir, what="--out",
+                       record=res.provenance(command="hil")) as staging:
+        res.write_files(staging, plots=False)
+        sj = staging / "summary.json"
+        s = json.loads(sj.read_text())
+        s["links"] = links
+        s["late_cycles"] = late
+        s["failsafe"] = None if failsafe is None else failsafe.cause
+        sj.write_text(json.dumps(s, indent=2))
+        np.savetxt(staging / "flight_estimates.csv", xh, delimiter=",",
+                   header="t," + ",".join(f"xhat{i}" for i in range(16)), comments="")
+    err.print(f"hil: {rep.cycles} cycles, late {rep.late} ({100 * rep.late_fraction:.2f} %); "
+              f"plant {res.status}; wrote {out_dir}", highlight=False)
+    for kind, d in links.items():
+        err.print(f"  {kind}: {d}", highlight=False)
+    if failsafe is not None:
+        _failsafe(failsafe)
+    if not res.stable:
+        raise typer.Exit(3)

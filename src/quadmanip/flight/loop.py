@@ -1,0 +1,299 @@
+"""The flight loop at the control period: MSP sensors -> estimate -> control -> SSC-32 + ESCs.
+
+One cycle, at ``k Tc`` of (scaled) wall time:
+
+1. request MSP_RAW_IMU (and MSP_ALTITUDE when the barometer is due) and wait for the
+   replies (at most ``sensor_timeout``); GPS bytes waiting on the GPS port are decoded
+   (pynmeagps through :class:`~quadmanip.links.nmea.NmeaDecoder`);
+2. estimate with :func:`quadmanip.estimation.navigation.nav_step`, the step the
+   simulator's sensing stage runs (one implementation), its gains the scenario's;
+3. control with the scenario's compiled controller kernel (fbl/dflc/fmrlc) on the
+   reference of the mission plan (the simulator's ``plan`` reference kernel);
+4. allocate the wrench to ESC pulses (the allocation kernel) and send MSP_SET_MOTOR;
+   send the joints' reference angles to the SSC-32 as pulse widths (the servos are
+   position loops: the controller's joint torques are not sent; the joint angles the
+   controller sees are the commanded ones -- the SSC-32 has no angle feedback);
+5. a telemetry frame every ``telemetry_every`` cycles.
+
+A cycle that ends after its period is late (counted).  A sensor timeout or a port that
+fails raises :class:`FlightFailsafe` with the cause; the loop then sends idle pulses if
+the board's port still works (the plant has no ground yet: "land" is motors idle).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import InputError
+
+__all__ = ["FlightFailsafe", "FlightPorts", "FlightReport", "FlightSoftware"]
+
+
+class FlightFailsafe(Exception):
+    """The loop stopped for safety: ``cause`` says why (exit code 4 in the CLI)."""
+
+    def __init__(self, cause: str, t: float) -> None:
+        super().__init__(f"failsafe at t = {t:.3f} s: {cause}")
+        self.cause = cause
+        self.t = t
+
+
+@dataclass(frozen=True)
+class FlightPorts:
+    """Serial ports of the board (MSP), the SSC-32, the GPS, and optionally telemetry."""
+
+    fc: str
+    servo: str
+    gps: str
+    telemetry: str | None = None
+    baud: int = 1_000_000
+    gps_baud: int = 9600
+
+
+@dataclass
+class FlightReport:
+    """What a flight did: cycles, late cycles, failsafe cause (None: completed)."""
+
+    cycles: int = 0
+    late: int = 0
+    failsafe: str | None = None
+    t_end: float = 0.0
+    imu_timeouts: int = 0
+    gps_fixes: int = 0
+    telemetry_frames: int = 0
+    x_hat: list[np.ndarray] = field(default_factory=list, repr=False)
+
+    @property
+    def late_fraction(self) -> float:
+        return self.late / self.cycles if self.cycles else 0.0
+
+
+class FlightSoftware:
+    """The flight loop of ``scenario`` (its controller, gains, plan, estimator gains).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        A mission scenario.
+    ports : FlightPorts
+    time_scale : float
+        Plant seconds per wall second (the devices' ``--time-scale``).
+    sensor_timeout : float
+        Wall seconds to wait for the IMU reply before the failsafe.
+    """
+
+    def __init__(self, scenario, ports: FlightPorts, *, time_scale: float = 1.0,
+                 sensor_timeout: float = 0.2, telemetry_every: int = 10) -> None:
+        from ..allocation import ROTOR_MODELS, OmegaMixer
+        from ..control import make_controller
+        from ..sim.engine import prepare
+        from ..sim.references import REFERENCE_KINDS, reference_id
+
+        if scenario.is_rig:
+            raise InputError(f"scenario {scenario.name!r}: a rig has no flight software here")
+        if not (time_scale > 0 and math.isfinite(time_scale)):
+            raise InputError(f"time_scale = {time_scale}: must be a finite number > 0")
+        self.scenario = scenario
+        self.ports = ports
+        self.scale = float(time_scale)
+        self.sensor_timeout = float(sensor_timeout)
+        self.telemetry_every = int(telemetry_every)
+        prep = prepare(scenario)
+        self.params = prep.params
+        self.Tc = scenario.sim.control_period
+        self.ctrl = make_controller(scenario.controller, self.params, self.Tc,
+                                    scenario.controller_gains())
+        self.ctrl.reset()
+        self._ref_fn = REFERENCE_KINDS[reference_id("plan")].kernel
+        self._ref_bundle = (prep.plan.breaks, prep.plan.coeffs)
+        mixer = OmegaMixer(self.params)
+        self._alloc = (ROTOR_MODELS[scenario.sim.rotor_model], mixer._Einv,
+                       mixer._G_pwm_inv, mixer._A_pwm)
+        from ..params.layout import params_array
+        self._p = params_array(self.params)
+        self.suite = scenario.sensors.suite()
+        self._ng = scenario.nav_gains().to_array()
+        self.x0 = prep.x0
+        self._warm_up()
+
+    def _warm_up(self) -> None:
+        """Load the compiled kernels (seconds on first use in a worktree) on scratch
+        arrays, before any real time starts, so the first cycles are not late."""
+        from ..allocation._kernels import allocate
+        from ..estimation.navigation import nav_step, new_nav_state
+        from ..signals import C_SIZE, M_SIZE, REF_SIZE
+        from ..state import NX
+
+        meas, ref, cmd = np.zeros(M_SIZE), np.zeros(REF_SIZE), np.zeros(C_SIZE)
+        self._ref_fn(self._ref_bundle, 0.0, self.Tc, ref)
+        c = self.ctrl
+        c.kernel(c.cparams.copy(), c.cstate.copy(), c.p_nom, 0.0, meas, ref, cmd)
+        nav_step(new_nav_state(), self._ng, 0.0, np.zeros(3), np.array([0.0, 0.0, 9.81]),
+                 np.array([1e-5, 2e-5, -3e-5]), True, 0.0, True, math.nan, False,
+                 np.full(5, np.nan), False, np.zeros(NX))
+        allocate(self._p, *self._alloc, np.array([10.0, 0, 0, 0]), np.zeros(4), np.zeros(4))
+
+    def run(self, duration: float) -> FlightReport:
+        """Fly ``duration`` plant seconds; raises :class:`FlightFailsafe` on a failsafe
+        (the report so far is its ``report`` attribute)."""
+        import serial
+
+        from ..allocation._kernels import allocate
+        from ..estimation.navigation import nav_step, new_nav_state
+        from ..links.msp import (
+            MSP_ALTITUDE,
+            MSP_RAW_IMU,
+            Altitude,
+            MspDecoder,
+            MultiWiiUnits,
+            RawImu,
+            SetMotor,
+        )
+        from ..links.nmea import GeoOrigin, NmeaDecoder, fix_from_gga, velocity_from_rmc
+        from ..links.ssc32 import GroupMove, ServoTarget, angle_to_pulse
+        from ..links.step import ServoModel
+        from ..links.telemetry import StateSample, encode_frame
+        from ..signals import C_SIZE, C_U, M_SIZE, M_V, REF_POS, REF_SIZE, RV_TH1, RV_TH2
+        from ..state import ITH1, ITH2, NX, UT, UTAU3
+
+        rep = FlightReport()
+        Tc, scale = self.Tc, self.scale
+        units, origin = MultiWiiUnits(), GeoOrigin()
+        offset = ServoModel.zero_offsets(self.params)
+        ns = new_nav_state()
+        x_hat = np.zeros(NX)
+        meas, ref, cmd = np.zeros(M_SIZE), np.zeros(REF_SIZE), np.zeros(C_SIZE)
+        pwm, produced = np.zeros(4), np.zeros(4)
+        gps = np.full(5, np.nan)
+        baro_dt, mag_dt = 1.0 / self.suite.baro.rate_hz, 1.0 / self.suite.mag.rate_hz
+        next_baro = next_mag = 0.0
+        baro = math.nan
+        t_prev = math.nan
+        opened = []
+        t = 0.0
+
+        def fail(cause: str) -> FlightFailsafe:
+            rep.failsafe, rep.t_end = cause, t
+            e = FlightFailsafe(cause, t)
+            e.report = rep  # type: ignore[attr-defined]
+            return e
+
+        try:
+            fc = serial.Serial(self.ports.fc, self.ports.baud, timeout=0)
+            opened.append(fc)
+            sv = serial.Serial(self.ports.servo, self.ports.baud, timeout=0)
+            opened.append(sv)
+            gp = serial.Serial(self.ports.gps, self.ports.gps_baud, timeout=0)
+            opened.append(gp)
+            tm = (serial.Serial(self.ports.telemetry, 115200, timeout=0)
+                  if self.ports.telemetry else None)
+            if tm is not None:
+                opened.append(tm)
+        except (OSError, serial.SerialException) as exc:
+            for p in opened:
+                p.close()
+            raise InputError(f"port: cannot open ({exc})") from None
+        msp_dec, nmea_dec = MspDecoder(directions=">!"), NmeaDecoder()
+        imu_req = RawImu.request().encode()
+        alt_req = Altitude.request().encode()
+        wall0 = time.monotonic()
+        n = int(math.floor(duration / Tc + 1e-9))
+        slot = 0  # the period this cycle runs in; a late cycle's missed periods are skipped
+        try:
+            for k in range(n):
+                t = k * Tc
+                due = wall0 + slot * Tc / scale
+                now = time.monotonic()
+                if due > now:
+                    time.sleep(due - now)
+                try:
+                    want_baro = t >= next_baro
+                    fc.write(imu_req + (alt_req if want_baro else b""))
+                    imu = None
+                    got_alt = not want_baro
+                    deadline = time.monotonic() + self.sensor_timeout
+                    while imu is None or not got_alt:
+                        data = fc.read(fc.in_waiting or 1)
+                        for f in msp_dec.feed(data):
+                            if f.cmd == MSP_RAW_IMU and f.direction == ">":
+                                imu = RawImu.from_payload(f.payload, units)
+                            elif f.cmd == MSP_ALTITUDE and f.direction == ">":
+                                baro = Altitude.from_payload(f.payload, units).altitude
+                                got_alt = True
+                        if time.monotonic() > deadline:
+                            if imu is None:
+                                rep.imu_timeouts += 1
+                                raise fail(f"sensor timeout: no MSP_RAW_IMU reply in "
+                                           f"{self.sensor_timeout:.3f} s")
+                            break  # a lost barometer reply is not fatal
+                        if not data:
+                            time.sleep(5e-5)
+                    new_gps = False
+                    if gp.in_waiting:
+                        for msg in nmea_dec.feed(gp.read(gp.in_waiting)):
+                            if msg.msgID == "GGA" and int(msg.quality or 0) > 0:
+                                gps[:3] = fix_from_gga(msg, origin)
+                                new_gps = True
+                                rep.gps_fixes += 1
+                            elif msg.msgID == "RMC" and msg.status == "A":
+                                gps[3:5] = velocity_from_rmc(msg)
+                except (OSError, serial.SerialException) as exc:
+                    raise fail(f"port lost: {type(exc).__name__}: {exc}") from None
+                new_mag = t >= next_mag
+                if new_mag:
+                    next_mag += mag_dt
+                new_baro = want_baro and got_alt
+                if want_baro:
+                    next_baro += baro_dt
+                dt = 0.0 if math.isnan(t_prev) else t - t_prev
+                t_prev = t
+                nav_step(ns, self._ng, dt, imu.gyro_b, imu.accel_b, imu.mag_b, new_mag,
+                         baro, new_baro, math.nan, False, gps, new_gps, x_hat)
+                self._ref_fn(self._ref_bundle, t, Tc, ref)
+                th_d = np.array([ref[REF_POS + RV_TH1], ref[REF_POS + RV_TH2]])
+                meas[:NX] = x_hat
+                meas[ITH1], meas[ITH2] = th_d  # commanded joint angles (no servo feedback)
+                meas[M_V + ITH1] = meas[M_V + ITH2] = 0.0
+                self.ctrl.kernel(self.ctrl.cparams, self.ctrl.cstate, self.ctrl.p_nom, t,
+                                 meas, ref, cmd)
+                if not np.all(np.isfinite(cmd)):
+                    raise fail("controller output is not finite")
+                allocate(self._p, *self._alloc, cmd[C_U + UT:C_U + UTAU3 + 1].copy(), pwm,
+                         produced)
+                pw = np.clip(np.round(angle_to_pulse(th_d - offset)), 500, 2500).astype(int)
+                try:
+                    fc.write(SetMotor(tuple(int(round(p)) for p in pwm) + (1000,) * 4)
+                             .frame().encode())
+                    sv.write(GroupMove((ServoTarget(0, int(pw[0])),
+                                        ServoTarget(1, int(pw[1])))).encode())
+                    if tm is not None and k % self.telemetry_every == 0:
+                        s = StateSample(t, x_hat[:8].copy(), x_hat[8:].copy(),
+                                        tuple(int(round(p)) for p in pwm),
+                                        tuple(int(p) for p in pw), rep.late, 0)
+                        tm.write(encode_frame(rep.telemetry_frames & 0xFFFF, 1, s.to_payload()))
+                        rep.telemetry_frames += 1
+                except (OSError, serial.SerialException) as exc:
+                    raise fail(f"port lost: {type(exc).__name__}: {exc}") from None
+                rep.cycles += 1
+                rep.x_hat.append(np.concatenate([[t], x_hat]))
+                end = time.monotonic()
+                slot += 1
+                if end > due + Tc / scale:  # overran its period: start the next one now
+                    rep.late += 1
+                    slot = int(math.ceil((end - wall0) * scale / Tc))
+            rep.t_end = t
+            return rep
+        finally:
+            try:
+                fc.write(SetMotor((1000,) * 8).frame().encode())
+            except Exception:  # noqa: BLE001 - best effort on a port that may be gone
+                pass
+            for p in opened:
+                try:
+                    p.close()
+                except Exception:  # noqa: BLE001
+                    pass
