@@ -94,6 +94,9 @@ def hil_cmd(
     pull_port: Annotated[tuple[str, float] | None, typer.Option(
         help="close device KIND's pty (fc, servo, gps) at plant time T (failsafe test)")] = None,
     seed: Annotated[int, typer.Option(help="seed of the sensor noise and line faults")] = 0,
+    preflight: Annotated[float | None, typer.Option(
+        help="seconds of estimating at rest before the mission (default: the scenario's "
+             "sensors.preflight)")] = None,
 ) -> None:
     """Hardware in the loop: the virtual devices on the simulator stepping in real time,
     and the flight software flying against them over the pseudo-terminals."""
@@ -122,7 +125,9 @@ def hil_cmd(
     out_dir = check_output(out if out is not None else Path("runs") / f"{sc.name}-hil",
                            kind="folder", what="--out")
     lines = RigLines(fc=spec, servo=spec, gps=spec.model_copy(update={"baud": GPS_BAUD}))
-    plant = StepPlant(sc, time_scale=time_scale)
+    pre = sc.sensors.preflight if preflight is None else scalar("--preflight", preflight,
+                                                                 lo=0.0, hi=600.0)
+    plant = StepPlant(sc, time_scale=time_scale, preflight=pre)
     fs = FlightSoftware(sc, FlightPorts("", "", ""), time_scale=time_scale)
     failsafe = None
     with VirtualRig(plant, rng=np.random.default_rng(seed), lines=lines,
@@ -131,17 +136,17 @@ def hil_cmd(
         fs.ports = FlightPorts(p["fc"], p["servo"], p["gps"])
         if gps_outage[1] > 0:
             gdev = rig.devices["gps"]
-            threading.Timer(gps_outage[0] / time_scale,
+            threading.Timer((pre + gps_outage[0]) / time_scale,
                             lambda: gdev.outage(gps_outage[0] + gps_outage[1])).start()
         if pull_port is not None:
             dev = rig.devices[pull_port[0]]
-            threading.Timer(pull_port[1] / time_scale, dev.close).start()
+            threading.Timer((pre + pull_port[1]) / time_scale, dev.close).start()
         for kind, path in p.items():
             sys.stdout.write(f"{kind} {path}\n")
         sys.stdout.flush()
         plant.start()
         try:
-            rep = fs.run(dur)
+            rep = fs.run(dur, pre)
         except FlightFailsafe as exc:
             failsafe, rep = exc, exc.report  # type: ignore[attr-defined]
         plant.close()

@@ -65,6 +65,7 @@ class FlightReport:
     imu_timeouts: int = 0
     gps_fixes: int = 0
     telemetry_frames: int = 0
+    not_ready: int = 0  #: mission cycles without a finite estimate (nothing commanded)
     x_hat: list[np.ndarray] = field(default_factory=list, repr=False)
 
     @property
@@ -137,9 +138,10 @@ class FlightSoftware:
                  np.full(5, np.nan), False, np.zeros(NX))
         allocate(self._p, *self._alloc, np.array([10.0, 0, 0, 0]), np.zeros(4), np.zeros(4))
 
-    def run(self, duration: float) -> FlightReport:
-        """Fly ``duration`` plant seconds; raises :class:`FlightFailsafe` on a failsafe
-        (the report so far is its ``report`` attribute)."""
+    def run(self, duration: float, preflight: float = 0.0) -> FlightReport:
+        """Fly ``duration`` plant seconds after ``preflight`` seconds of estimating only
+        (motors and servos not commanded; the mission clock starts at 0 after it); raises
+        :class:`FlightFailsafe` on a failsafe (the report so far is its ``report``)."""
         import serial
 
         from ..allocation._kernels import allocate
@@ -170,7 +172,7 @@ class FlightSoftware:
         pwm, produced = np.zeros(4), np.zeros(4)
         gps = np.full(5, np.nan)
         baro_dt, mag_dt = 1.0 / self.suite.baro.rate_hz, 1.0 / self.suite.mag.rate_hz
-        next_baro = next_mag = 0.0
+        next_baro = next_mag = -preflight
         baro = math.nan
         t_prev = math.nan
         opened = []
@@ -201,11 +203,14 @@ class FlightSoftware:
         imu_req = RawImu.request().encode()
         alt_req = Altitude.request().encode()
         wall0 = time.monotonic()
-        n = int(math.floor(duration / Tc + 1e-9))
+        last_imu_wall = wall0
+        last_imu = RawImu(np.array([0.0, 0.0, 9.81]), np.zeros(3), np.full(3, np.nan))
+        n_pre = int(round(preflight / Tc))
+        n = int(math.floor(duration / Tc + 1e-9)) + n_pre
         slot = 0  # the period this cycle runs in; a late cycle's missed periods are skipped
         try:
             for k in range(n):
-                t = k * Tc
+                t = (k - n_pre) * Tc
                 due = wall0 + slot * Tc / scale
                 now = time.monotonic()
                 if due > now:
@@ -215,20 +220,25 @@ class FlightSoftware:
                     fc.write(imu_req + (alt_req if want_baro else b""))
                     imu = None
                     got_alt = not want_baro
-                    deadline = time.monotonic() + self.sensor_timeout
+                    # a reply lost to a line error is waited for two periods, then the
+                    # cycle holds the last reading; only sensor_timeout without any is fatal
+                    deadline = time.monotonic() + 2 * Tc / scale
                     while imu is None or not got_alt:
                         data = fc.read(fc.in_waiting or 1)
                         for f in msp_dec.feed(data):
                             if f.cmd == MSP_RAW_IMU and f.direction == ">":
-                                imu = RawImu.from_payload(f.payload, units)
+                                imu = last_imu = RawImu.from_payload(f.payload, units)
+                                last_imu_wall = time.monotonic()
                             elif f.cmd == MSP_ALTITUDE and f.direction == ">":
                                 baro = Altitude.from_payload(f.payload, units).altitude
                                 got_alt = True
                         if time.monotonic() > deadline:
                             if imu is None:
                                 rep.imu_timeouts += 1
-                                raise fail(f"sensor timeout: no MSP_RAW_IMU reply in "
-                                           f"{self.sensor_timeout:.3f} s")
+                                if time.monotonic() - last_imu_wall > self.sensor_timeout:
+                                    raise fail(f"sensor timeout: no MSP_RAW_IMU reply in "
+                                               f"{self.sensor_timeout:.3f} s")
+                                imu = last_imu
                             break  # a lost barometer reply is not fatal
                         if not data:
                             time.sleep(5e-5)
@@ -253,6 +263,13 @@ class FlightSoftware:
                 t_prev = t
                 nav_step(ns, self._ng, dt, imu.gyro_b, imu.accel_b, imu.mag_b, new_mag,
                          baro, new_baro, math.nan, False, gps, new_gps, x_hat)
+                if t < 0.0 or not np.all(np.isfinite(x_hat[:NX])):
+                    # preflight, or the estimator not yet aligned: estimate only
+                    if t >= 0.0:
+                        rep.not_ready += 1
+                    rep.cycles += 1
+                    slot += 1
+                    continue
                 self._ref_fn(self._ref_bundle, t, Tc, ref)
                 th_d = np.array([ref[REF_POS + RV_TH1], ref[REF_POS + RV_TH2]])
                 meas[:NX] = x_hat

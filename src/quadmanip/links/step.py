@@ -111,22 +111,29 @@ class StepPlant(_ClockedPlant):
     time_scale : float
         Plant seconds per wall second.
     servo : ServoModel, optional
+    preflight : float
+        Plant time starts at ``-preflight`` [s]; the engine steps from ``t = 0``.
     clock : callable
         Wall clock [s] (default :func:`time.monotonic`).
 
-    Call :meth:`start` to begin stepping (plant time starts at 0 then), :meth:`close`
+    Call :meth:`start` to begin stepping (plant time starts at ``-preflight`` then), :meth:`close`
     to stop; :meth:`result` is the engine's :class:`~quadmanip.sim.SimResult`.
     """
 
     def __init__(self, scenario, *, time_scale: float = 1.0, servo: ServoModel | None = None,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+                 preflight: float = 0.0, clock: Callable[[], float] = time.monotonic) -> None:
         from ..allocation import rotor_wrench
         from ..sim.engine import Engine
 
         if scenario.is_rig:
             raise InputError(f"scenario {scenario.name!r}: a rig has no arm or ESC link; "
                              "the step plant flies missions")
-        super().__init__(time_scale, clock, 0.0)
+        if not (0.0 <= preflight < 3600.0):
+            raise InputError(f"preflight = {preflight}: must be in [0, 3600) s")
+        # plant time starts at -preflight: the vehicle rests at its initial state (the
+        # engine does not step before t = 0) while the flight software's estimator aligns,
+        # as the simulator's own preflight does (Scenario.sensors.preflight)
+        super().__init__(time_scale, clock, -float(preflight))
         self.engine = Engine(scenario, external=True)
         self.params = self.engine.params
         self._rotor_wrench = rotor_wrench
