@@ -94,6 +94,8 @@ def hil_cmd(
     pull_port: Annotated[tuple[str, float] | None, typer.Option(
         help="close device KIND's pty (fc, servo, gps) at plant time T (failsafe test)")] = None,
     seed: Annotated[int, typer.Option(help="seed of the sensor noise and line faults")] = 0,
+    sensor_timeout: Annotated[float, typer.Option(
+        help="wall seconds without an IMU reply before the failsafe")] = 0.2,
     preflight: Annotated[float | None, typer.Option(
         help="seconds of estimating at rest before the mission (default: the scenario's "
              "sensors.preflight)")] = None,
@@ -128,7 +130,9 @@ def hil_cmd(
     pre = sc.sensors.preflight if preflight is None else scalar("--preflight", preflight,
                                                                  lo=0.0, hi=600.0)
     plant = StepPlant(sc, time_scale=time_scale, preflight=pre)
-    fs = FlightSoftware(sc, FlightPorts("", "", ""), time_scale=time_scale)
+    scalar("--sensor-timeout", sensor_timeout, lo=0.0, lo_open=True)
+    fs = FlightSoftware(sc, FlightPorts("", "", ""), time_scale=time_scale,
+                        sensor_timeout=sensor_timeout)
     failsafe = None
     with VirtualRig(plant, rng=np.random.default_rng(seed), lines=lines,
                     suite=sc.sensors.suite()) as rig:
