@@ -82,6 +82,10 @@ from .tune import envelope_cmd, tune_cmd  # noqa: E402
 
 app.command("tune")(tune_cmd)
 app.command("envelope")(envelope_cmd)
+from .hil import fly_cmd, hil_cmd  # noqa: E402
+
+app.command("fly")(fly_cmd)
+app.command("hil")(hil_cmd)
 # --- end of subcommand registrations ---
 
 err_console = Console(stderr=True, soft_wrap=True)  # one-line errors stay one line
