@@ -133,9 +133,10 @@ BASE = {
         "sat_rotors_s": 0.019799999999999998,
     },
 }
-BASE_RIG_PITCH = {"band_est_deg": [-0.025501125769810142, 0.03037778071942742],
-                  "band_true_deg": [0.27734113176422526, 0.3952914098039288],
-                  "overshoot_pct": 89.01940529759298}
+# the pitch rig on the true state (the estimation work changes runs on estimates on
+# purpose): the steady band is round-off, the step's overshoot the figure to keep
+BASE_RIG_PITCH = {"band_true_deg": [-6.275679085069493e-15, 1.1422030222238218e-14],
+                  "overshoot_pct": 87.36922357384796}
 
 
 @pytest.mark.parametrize("controller", MISSION_CONTROLLERS)
@@ -154,10 +155,8 @@ def test_results_unchanged_against_the_base_commit(controller):
 
 
 def test_rig_band_unchanged_against_the_base_commit():
-    s = simulate(short("rig_pitch", duration=12.0)).summary()
-    h = s["holds"]
-    got = {"band_est_deg": [h[0]["band_est_deg"]["min"], h[0]["band_est_deg"]["max"]],
-           "band_true_deg": [h[0]["band_true_deg"]["min"], h[0]["band_true_deg"]["max"]],
-           "overshoot_pct": h[1]["overshoot_pct"]}
-    for key, want in BASE_RIG_PITCH.items():
-        assert got[key] == pytest.approx(want, rel=5e-5), key
+    sc = short("rig_pitch", duration=12.0).model_copy(update={"estimator": "none"})
+    h = simulate(sc).summary()["holds"]
+    band = [h[0]["band_true_deg"]["min"], h[0]["band_true_deg"]["max"]]
+    assert band == pytest.approx(BASE_RIG_PITCH["band_true_deg"], abs=1e-9)
+    assert h[1]["overshoot_pct"] == pytest.approx(BASE_RIG_PITCH["overshoot_pct"], rel=5e-5)
