@@ -30,9 +30,11 @@ class SimResult:
 
     Attributes
     ----------
-    status : {"completed", "diverged"}
+    status : {"completed", "diverged", "lost"}
     message : str
-        Empty when completed; otherwise the time and the variable that stopped it.
+        Empty when completed; otherwise the time and the variable that stopped it (or,
+        for ``"lost"``, the time, the envelope and the loops at their output bound:
+        :mod:`quadmanip.sim.envelope`).
     log : numpy.ndarray (n, N_LOG)
         One row per stored control sample (every ``[sim] log_every``-th; default
         every sample), columns :data:`LOG_COLUMNS`.
@@ -52,7 +54,7 @@ class SimResult:
         None when ``log`` is already full-rate.
     """
 
-    status: Literal["completed", "diverged"]
+    status: Literal["completed", "diverged", "lost"]
     message: str
     log: np.ndarray
     scenario: Scenario
@@ -114,6 +116,13 @@ class SimResult:
                                             (arm.theta2_min, arm.theta2_max)),
             status=self.status, message=self.message, wall_time=self.wall_time,
             duration=self.scenario.duration)
+        from ..control.authority import output_bound_times
+
+        # the commands are stored every log_every-th sample: each row stands for that many
+        every = int(getattr(self.scenario.sim, "log_every", 1))
+        out["output_bound_s"] = output_bound_times(
+            {n: self.log[:, i] for i, n in enumerate(LOG_COLUMNS)}, self.params,
+            self.scenario.sim.control_period * every)
         out.update(self._context())
         return out
 
