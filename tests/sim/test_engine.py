@@ -139,7 +139,9 @@ BASE_RIG_PITCH = {"band_true_deg": [-6.275679085069493e-15, 1.1422030222238218e-
                   "overshoot_pct": 87.36922357384796}
 
 
-@pytest.mark.parametrize("controller", MISSION_CONTROLLERS)
+# dflc and fmrlc were retuned on purpose by the controllers issue after issue 9 (their
+# numbers above are kept as the base commit's record); fbl's law and gains are unchanged
+@pytest.mark.parametrize("controller", ["fbl"])
 def test_results_unchanged_against_the_base_commit(controller):
     want = BASE[controller]
     r = simulate(short(duration=18.0, controller=controller))
