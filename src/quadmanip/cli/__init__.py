@@ -20,6 +20,7 @@ import os
 import signal
 import sys
 import warnings
+from typing import Any
 
 
 def _quiet_interrupt_hook(kind: type[BaseException], value: BaseException, tb: object) -> None:
@@ -38,7 +39,7 @@ import typer  # noqa: E402 - after the interrupt hook
 from rich.console import Console  # noqa: E402 - after the interrupt hook
 from rich.markup import escape  # noqa: E402 - after the interrupt hook
 
-from ..atomic import install_signal_handlers  # noqa: E402 - after the interrupt hook
+from ..atomic import install_signal_handlers, received_signal  # noqa: E402 - after the interrupt hook
 from ..errors import Interrupted, QuadmanipError  # noqa: E402 - after the interrupt hook
 from .params import app as params_app  # noqa: E402 - after the interrupt hook
 from .simulate import compare_cmd, simulate_cmd  # noqa: E402 - after the interrupt hook
@@ -97,7 +98,12 @@ def _show_warning(message: Warning | str, category: type[Warning], filename: str
 
 
 def _interrupt_code(exc: BaseException) -> int | None:
-    """128 + signal number if ``exc`` (or what it wraps) is an interruption."""
+    """128 + signal number if ``exc`` (or what it wraps) is an interruption, or if any
+    error follows a signal the handlers recorded (an interruption swallowed by a C
+    callback surfaces as an unrelated library error)."""
+    got = received_signal()
+    if got is not None:
+        return 128 + got
     seen = 0
     while exc is not None and seen < 20:
         if isinstance(exc, Interrupted):
@@ -173,8 +179,16 @@ def main(argv: list[str] | None = None) -> int:
         warnings.showwarning = old_show
 
 
+def _unraisable(unraisable: Any) -> None:
+    """After a signal, stay silent about exceptions Python cannot raise (a
+    KeyboardInterrupt inside a ctypes callback of the compiler); else the default."""
+    if received_signal() is None:
+        sys.__unraisablehook__(unraisable)
+
+
 def _script() -> None:
     install_signal_handlers()
+    sys.unraisablehook = _unraisable
     code = main()
     if code in (130, 143):
         # skip the interpreter's teardown: a compilation cut short by the signal may have
