@@ -262,7 +262,7 @@ def tune(controller: str, train: Sequence[Any], held_out: Sequence[Any], *, tria
     try:
         import optuna
     except ImportError as err:  # pragma: no cover - optuna is a core dependency
-        raise InputError("quadmanip tune needs optuna: pip install optuna") from err
+        raise InputError("quadmanip tune needs optuna: pip install 'quadmanip[tune]'") from err
     if trials < 1:
         raise InputError(f"trials = {trials}: must be >= 1")
     base = start_gains(controller, estimator)
