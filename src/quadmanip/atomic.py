@@ -59,7 +59,7 @@ from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
 from typing import IO, Any
 
-from .errors import InputError, Interrupted
+from .errors import InputError, Interrupted, install_signal_handlers, received_signal
 
 __all__ = [
     "COMPLETE",
@@ -68,6 +68,7 @@ __all__ = [
     "atomic_file",
     "atomic_folder",
     "atomic_path",
+    "received_signal",
     "check_output",
     "dumps_strict",
     "install_signal_handlers",
@@ -196,38 +197,6 @@ def short_name(text: str, limit: int = 80) -> str:
 
 
 # --------------------------------------------------------------------------- signals
-_RECEIVED: list[int] = []  #: signals received since install_signal_handlers()
-
-
-def received_signal() -> int | None:
-    """The first SIGINT/SIGTERM received since :func:`install_signal_handlers`, or None.
-
-    A signal that lands inside a C callback (numba/LLVM's object-cache notification
-    during a compilation) raises where Python can only print "Exception ignored" and
-    the compiler then fails with an unrelated error (``RuntimeError: no compiled
-    object yet``, seen in 1 of 3 Ctrl-C tests): the CLI asks this to report such a
-    failure as the interruption it is."""
-    return _RECEIVED[0] if _RECEIVED else None
-
-
-def install_signal_handlers() -> None:
-    """Make SIGTERM raise :class:`~quadmanip.errors.Interrupted` (as SIGINT raises
-    ``KeyboardInterrupt``), so a killed run cleans up and exits 143; both are recorded
-    (:func:`received_signal`).  Main thread only."""
-
-    def _raise(signum: int, frame: Any) -> None:
-        _RECEIVED.append(signum)
-        raise Interrupted(signum)
-
-    def _interrupt(signum: int, frame: Any) -> None:
-        _RECEIVED.append(signum)
-        raise KeyboardInterrupt
-
-    with contextlib.suppress(ValueError):  # not the main thread: leave the defaults
-        signal.signal(signal.SIGTERM, _raise)
-        signal.signal(signal.SIGINT, _interrupt)
-
-
 @contextlib.contextmanager
 def _signals_blocked() -> Iterator[None]:
     """Hold SIGINT/SIGTERM during the few system calls that publish a result."""

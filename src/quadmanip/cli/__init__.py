@@ -24,16 +24,35 @@ from typing import Any
 
 
 def _quiet_interrupt_hook(kind: type[BaseException], value: BaseException, tb: object) -> None:
-    """A Ctrl-C while the command is still importing: one line, no traceback (Python then
-    ends the process by SIGINT, which the shell reports as 130)."""
-    if issubclass(kind, KeyboardInterrupt):
-        sys.stderr.write("interrupted (SIGINT)\n")
-        return
+    """A Ctrl-C while the command is still importing: one line, no traceback, exit
+    128 + signal (also when the signal surfaced as another error, e.g. a compilation
+    cut short inside a C callback)."""
+    from ..errors import received_signal
+
+    got = received_signal()
+    if issubclass(kind, KeyboardInterrupt) or got is not None:
+        signum = got if got is not None else int(signal.SIGINT)
+        sys.stderr.write(f"interrupted ({signal.Signals(signum).name})\n")
+        sys.stderr.flush()
+        os._exit(128 + signum)
     sys.__excepthook__(kind, value, tb)  # type: ignore[arg-type]
 
 
+def _unraisable(unraisable: Any) -> None:
+    """After a signal, stay silent about exceptions Python cannot raise (a
+    KeyboardInterrupt inside a ctypes callback of the compiler); else the default."""
+    from ..errors import received_signal
+
+    if received_signal() is None:
+        sys.__unraisablehook__(unraisable)
+
+
 if os.path.basename(sys.argv[0]) in ("quadmanip", "quadmanip.exe"):  # the console script only
+    from ..errors import install_signal_handlers as _install_early
+
     sys.excepthook = _quiet_interrupt_hook
+    sys.unraisablehook = _unraisable
+    _install_early()  # before the heavy imports below (numba may compile during them)
 
 import typer  # noqa: E402 - after the interrupt hook
 from rich.console import Console  # noqa: E402 - after the interrupt hook
@@ -177,13 +196,6 @@ def main(argv: list[str] | None = None) -> int:
         return _run(argv)
     finally:
         warnings.showwarning = old_show
-
-
-def _unraisable(unraisable: Any) -> None:
-    """After a signal, stay silent about exceptions Python cannot raise (a
-    KeyboardInterrupt inside a ctypes callback of the compiler); else the default."""
-    if received_signal() is None:
-        sys.__unraisablehook__(unraisable)
 
 
 def _script() -> None:
