@@ -11,7 +11,7 @@ from rich.console import Console
 from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
-from .._atomic import write_text_atomic
+from ..atomic import write_text
 from ..errors import InputError
 
 console = Console(soft_wrap=True)
@@ -141,7 +141,7 @@ def sweep_cmd(
 
     df = pd.read_parquet(res.runs_path)
     md = summary_markdown(df, keys, title=f"sweep {name}")
-    write_text_atomic(out_dir / "summary.md", md + "\n")
+    write_text(out_dir / "summary.md", md + "\n")
     files = [res.runs_path, out_dir / "summary.md"] + (
         [out_dir / "timeseries"] if timeseries else [])
     if not no_plots:

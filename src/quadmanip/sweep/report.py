@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from .._atomic import atomic_path
+from ..atomic import atomic_path
 
 __all__ = ["HOLD_POS", "HOLD_ROT", "plot_runs", "summary_markdown"]
 

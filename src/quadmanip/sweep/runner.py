@@ -34,7 +34,7 @@ from typing import Any
 
 import numpy as np
 
-from .._atomic import atomic_path, write_text_atomic
+from ..atomic import atomic_path, write_json
 from ..errors import InputError
 from .backends import BackendOptions, Chunk, make_backend
 from .spec import Run, runs_digest
@@ -233,7 +233,7 @@ def run_sweep(runs: Sequence[Run], out_dir: str | Path, *, backend: str = "inpro
     if timeseries_every:
         series_dir.mkdir(exist_ok=True)
     fn = partial(run_rows, timeseries_every=timeseries_every) if timeseries_every else run_rows
-    write_text_atomic(mpath, json.dumps(manifest, indent=2) + "\n")
+    write_json(mpath, manifest)
     by_index = {r.index: r for r in runs}
     n_done = sum(len(c[1]) for c in chunks if c[0] in done)
     n_resumed = n_done
