@@ -64,12 +64,15 @@ def test_observation_finite_after_termination():
 
 def test_residual_zero_equals_simulate():
     env = gym.make(REACH, action="residual", controller="fmrlc", action_repeat=50)
-    env.reset(seed=3)
-    while True:
-        _, _, term, trunc, info = env.step(np.zeros(6))
-        if term or trunc:
-            break
-    assert trunc and not term
+    # the second episode flies the controller the first one used (reused, reset):
+    # nothing learned may carry over
+    for seed in (4, 3):
+        env.reset(seed=seed)
+        while True:
+            _, _, term, trunc, info = env.step(np.zeros(6))
+            if term or trunc:
+                break
+        assert trunc and not term
     u = env.unwrapped
     assert u.scenario.controller == "fmrlc"
     got = u.engine.result()

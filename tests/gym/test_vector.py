@@ -21,9 +21,11 @@ OPTS = {"action": "wrench", "action_repeat": 10, "time_limit": 0.5, "lost_distan
 N_ENVS, N_STEPS = (int(v) for v in os.environ.get("QUADMANIP_GYM_VEC", "3x120").split("x"))
 
 
-@pytest.mark.parametrize("batched", [True, False])
-def test_vector_equals_sync(batched):
-    ours = make_vec("quadmanip/EEReach-v0", N_ENVS, batched=batched, **OPTS)
+@pytest.mark.parametrize(("batched", "parallel"), [(True, False), (True, True),
+                                                   (False, None)])
+def test_vector_equals_sync(batched, parallel):
+    ours = make_vec("quadmanip/EEReach-v0", N_ENVS, batched=batched, parallel=parallel,
+                    **OPTS)
     ref = SyncVectorEnv([lambda: gym.make("quadmanip/EEReach-v0", **OPTS)
                          for _ in range(N_ENVS)])
     o1, _ = ours.reset(seed=11)

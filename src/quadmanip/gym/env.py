@@ -13,7 +13,9 @@ from typing import Any, ClassVar
 import gymnasium as gym
 import numpy as np
 
-from ..control import make_controller
+from .._specialise import specialised
+from ..control import CompiledController, make_controller
+from ..control.external import ExternalController
 from ..control.residual import residual_for
 from ..control.setpoint import SP_SIZE, SetpointController
 from ..errors import InputError
@@ -25,6 +27,18 @@ from ..sim.scenario import Scenario
 from ..state import NU
 from ..sweep.spec import SweepError, _check_value, _Dist, _dist, apply_values
 from ._obs import ActionLimits, observation_layout, observe
+from ._step import (
+    F_LOST,
+    F_TERM,
+    F_TRUNC,
+    T_K,
+    T_KEND,
+    T_LIMIT,
+    T_STATUS,
+    T_VAR,
+    TRACK,
+    env_step,
+)
 
 __all__ = ["ACTIONS", "REWARD_TERMS", "EEPickPlaceEnv", "EEReachEnv", "QuadmanipEnv"]
 
@@ -198,12 +212,21 @@ class QuadmanipEnv(gym.Env[np.ndarray, np.ndarray]):
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (self.layout.size,),
                                                 np.float32)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (ACTIONS[action],), np.float32)
-        self._obs64 = np.zeros(self.layout.size)
-        self._last_obs = np.zeros(self.layout.size, dtype=np.float32)
+        # the loop position, scratch and last finite observation: rows of a
+        # QuadmanipVectorEnv's arrays when this env is one of its (``attach``)
+        self.attach(np.zeros(TRACK.size, dtype=np.int64), np.zeros(self.layout.size),
+                    np.zeros(self.layout.size, dtype=np.float32))
+        self._obs32 = np.zeros(self.layout.size, dtype=np.float32)
+        self.weight_vector = np.array([w[k] for k in REWARD_TERMS])
+        #: ``env_step``'s constants (``quadmanip.gym._step``; ``Tc`` set at reset).
+        self.step_config = (0.0, action_repeat, self.lost_distance, hz, self._off,
+                            self.weight_vector, *self.action_map(), action == "wrench")
         self.engine: Engine | None = None
         self.scenario: Scenario | None = None
         self._k_limit = 0
         self._draws: dict[str, Any] = {}
+        self._controller: CompiledController | None = None
+        self._entries: dict[Any, Any] = {}
 
     # ------------------------------------------------------------------ options
     def _parse_randomize(self, spec: Mapping[str, Any]) -> dict[str, _Dist]:
@@ -233,19 +256,53 @@ class QuadmanipEnv(gym.Env[np.ndarray, np.ndarray]):
         if self._draws:
             sc = apply_values(sc, self._draws, "randomize")
         self.scenario = sc
-        if self.action_mode == "residual":
-            inner = make_controller(sc.controller, sc.system_params(), sc.sim.control_period,
-                                    sc.controller_gains())
-            eng = Engine(sc, controller=residual_for(inner))
-        elif self.action_mode == "attitude":
-            eng = Engine(sc, controller=SetpointController(sc.system_params(),
-                                                           sc.sim.control_period))
-        else:
-            eng = Engine(sc, external=True)
+        eng = Engine(sc, controller=self._controller_for(sc))
+        self.step_config = (eng.Tc,) + self.step_config[1:]
         n = eng.n_samples
         if self.time_limit is not None:
             n = min(n, int(math.floor(self.time_limit / eng.Tc + 1e-9)))
         self._k_limit = max(1, n)
+        return eng
+
+    def _controller_for(self, sc: Scenario) -> CompiledController:
+        """The episode's controller: built once and reused (the engine resets its
+        memory) unless randomisation may change the parameters; ~1 ms of a ~3 ms reset
+        for FMRLC's tables (measured)."""
+        if self._controller is not None and not self.randomize:
+            return self._controller
+        par, tc = sc.system_params(), sc.sim.control_period
+        ctrl: CompiledController
+        if self.action_mode == "residual":
+            ctrl = residual_for(make_controller(sc.controller, par, tc, sc.controller_gains()))
+        elif self.action_mode == "attitude":
+            ctrl = SetpointController(par, tc)
+        else:  # the engine's external kind, passed as the controller: prepare() then
+            # skips building the scenario's own controller (unused here)
+            ctrl = ExternalController(par, tc)
+        self._controller = ctrl
+        return ctrl
+
+    def attach(self, track: np.ndarray, obs64: np.ndarray, last_obs: np.ndarray) -> None:
+        """Keep the loop position (``quadmanip.gym._step.TRACK``), the observation
+        scratch and the last finite observation in these arrays (rows of a vector
+        env's, so its compiled batch and this env's ``step`` share them)."""
+        self._track, self._obs64, self._last_obs = track, obs64, last_obs
+
+    def bundles(self) -> tuple[Any, ...]:
+        """The engine's bundles in ``run_chunk``'s order."""
+        e = self.engine
+        assert e is not None
+        return (e._clock, e._plant, e._events, e._sense, e._reference, e._ctrl, e._alloc,
+                e._guard, e.mem, e._log)
+
+    def sync_engine(self) -> Engine:
+        """Write the loop position kept in the track row into the engine's attributes
+        (the compiled step updates only the row) and return the engine."""
+        eng = self.engine
+        assert eng is not None
+        tr = self._track
+        eng.k, eng.status = int(tr[T_K]), int(tr[T_STATUS])
+        eng._k_end, eng._var = int(tr[T_KEND]), int(tr[T_VAR])
         return eng
 
     def _observe(self) -> tuple[np.ndarray, float, float]:
@@ -256,8 +313,8 @@ class QuadmanipEnv(gym.Env[np.ndarray, np.ndarray]):
         obs = self._obs64.astype(np.float32)
         if not np.all(np.isfinite(obs)):
             return self._last_obs.copy(), math.inf, math.inf
-        self._last_obs = obs
-        return obs.copy(), ep, er
+        self._last_obs[:] = obs
+        return obs, ep, er
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
               ) -> tuple[np.ndarray, dict[str, Any]]:
@@ -267,31 +324,50 @@ class QuadmanipEnv(gym.Env[np.ndarray, np.ndarray]):
             raise _err(f"reset(options=...): unknown option {next(iter(options))!r} (the "
                        "environment takes its options at gymnasium.make)")
         self.engine = self._build(self.np_random)
+        tr = self._track
+        tr[T_K], tr[T_LIMIT], tr[T_STATUS], tr[T_KEND], tr[T_VAR] = (
+            0, self._k_limit, STATUS_OK, -1, -1)
         obs, ep, er = self._observe()
         return obs, {"t": 0.0, "ee_pos_err": ep, "ee_rot_err": er, "status": "ok",
                      "randomized": dict(self._draws)}
 
-    def _apply(self, a: np.ndarray) -> None:
+    def action_map(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(offset, gain)`` (m,) of the action mode: the input is ``offset + gain * a``
+        for the clipped normalised action ``a`` (class docstring; applied in the
+        compiled step, ``quadmanip.gym._step.env_step``)."""
+        lim = self.limits
+        t0, t1 = lim.thrust
+        half = 0.5 * (t1 - t0)
+        if self.action_mode == "residual":
+            return np.zeros(NU), self._scale.copy()
+        if self.action_mode == "wrench":
+            return (np.array([t0 + half, 0, 0, 0, 0, 0], dtype=float),
+                    np.concatenate([[half], lim.torque, lim.joint_torque]))
+        lo, hi = lim.joints[:, 0], lim.joints[:, 1]
+        return (np.concatenate([[t0 + half, 0.0, 0.0, 0.0], 0.5 * (lo + hi)]),
+                np.concatenate([[half, self.max_tilt_d, self.max_tilt_d, math.pi],
+                                0.5 * (hi - lo)]))
+
+    def _entry(self) -> Any:
+        """``env_step``'s compiled entry for this engine's kinds and bundle types."""
         eng = self.engine
         assert eng is not None
-        ctrl = eng.controller
-        if self.action_mode == "wrench":
-            u = self.limits.wrench(a)
-            c = np.zeros(ctrl.cparams.size)
-            c[:NU] = u
-            ctrl.set_command(c)  # type: ignore[attr-defined]
-        elif self.action_mode == "residual":
-            ctrl.set_residual(a * self._scale)  # type: ignore[attr-defined]
-        else:
-            lim = self.limits
-            t0, t1 = lim.thrust
-            sp = np.empty(SP_SIZE)
-            sp[0] = t0 + 0.5 * (a[0] + 1.0) * (t1 - t0)
-            sp[1:3] = a[1:3] * self.max_tilt_d
-            sp[3] = a[3] * math.pi
-            lo, hi = lim.joints[:, 0], lim.joints[:, 1]
-            sp[4:6] = lo + 0.5 * (a[4:6] + 1.0) * (hi - lo)
-            ctrl.set_setpoint(sp)  # type: ignore[attr-defined]
+        key = (eng._kinds, eng._sense is None)
+        fn = self._entries.get(key)
+        if fn is None:
+            fn = specialised(env_step, eng._kinds, self.bundles(), self._obs64[:6],
+                             self._track, self.step_config, self._obs64, self._obs32,
+                             self._last_obs)
+            self._entries[key] = fn
+        return fn
+
+    def summary(self, status: str) -> dict[str, Any]:
+        """The episode's summary figures for ``info`` (:class:`QuadmanipEnv`)."""
+        summ = self.sync_engine().result().summary()
+        for k in ("wall_time_s", "realtime_factor"):  # not reproducible
+            summ.pop(k, None)
+        summ["status"] = status if status == LOST else summ.get("status")
+        return summ
 
     def check_action(self, action: Any) -> np.ndarray:
         """The action as float64 clipped to ``[-1, 1]``; :class:`InputError` naming a
@@ -312,28 +388,21 @@ class QuadmanipEnv(gym.Env[np.ndarray, np.ndarray]):
         if eng is None:
             raise _err("step() before reset()")
         a = self.check_action(action)
-        self._apply(a)
-        n = min(self.action_repeat, self._k_limit - eng.k)
-        status = eng.advance(n)
-        obs, ep, er = self._observe()
-        st = "ok" if status == STATUS_OK else STATUS_TEXT.get(status, str(status))
-        terminated = status != STATUS_OK
-        if not terminated and ep > self.lost_distance:
-            terminated, st = True, LOST
-        truncated = not terminated and eng.k >= self._k_limit
-        terms = {"position": -ep if math.isfinite(ep) else -self.lost_distance,
-                 "orientation": -er if math.isfinite(er) else -math.pi,
-                 "action": -float(np.mean(a * a)), "alive": 1.0,
-                 "crash": -1.0 if terminated else 0.0}
-        reward = float(sum(self.weights[k] * v for k, v in terms.items()))
-        info: dict[str, Any] = {"t": eng.t, "ee_pos_err": ep, "ee_rot_err": er, "status": st}
+        pk, rk, ck = eng._kinds
+        reward, ep, er, flags = self._entry()(
+            pk, rk, ck, self.bundles(), a, self._track, self.step_config, self._obs64,
+            self._obs32, self._last_obs)
+        tr = self._track
+        self.sync_engine()  # ~1 us; the vector env syncs only at episode ends
+        terminated, truncated = bool(flags & F_TERM), bool(flags & F_TRUNC)
+        code = int(tr[T_STATUS])
+        st = (LOST if flags & F_LOST else "ok" if code == STATUS_OK
+              else STATUS_TEXT.get(code, str(code)))
+        info: dict[str, Any] = {"t": eng.t, "ee_pos_err": ep,
+                                "ee_rot_err": er, "status": st}
         if terminated or truncated:
-            summ = eng.result().summary()
-            for k in ("wall_time_s", "realtime_factor"):  # not reproducible
-                summ.pop(k, None)
-            summ["status"] = st if st == LOST else summ.get("status")
-            info["summary"] = summ
-        return obs, reward, terminated, truncated, info
+            info["summary"] = self.summary(st)
+        return self._obs32.copy(), reward, terminated, truncated, info
 
 
 class EEReachEnv(QuadmanipEnv):

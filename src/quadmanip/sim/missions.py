@@ -38,6 +38,7 @@ import math
 from typing import Annotated, Any
 
 import numpy as np
+from numba import njit
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from ..errors import InputError
@@ -181,6 +182,20 @@ class MissionKnobs(BaseModel):
             raise InputError("mission knobs: " + "; ".join(msgs)) from None
 
 
+@njit(cache=True)
+def _ee_path(p, q_from, dq, b, pts):
+    """End-effector positions ``pts`` (len(b), 3) along ``q_from + b dq`` (the planned
+    joints and body position; compiled: the Python loop was ~3 ms of a gym reset)."""
+    q = np.zeros(NQ)
+    pose = np.empty(6)
+    for k in range(b.shape[0]):
+        for i in _REF_Q:
+            q[i] = q_from[i] + b[k] * dq[i]
+        ee_pose_kernel(p, q, pose)
+        for j in range(3):
+            pts[k, j] = pose[j]
+
+
 def peak_speeds(params: SystemParams | np.ndarray, q_from: np.ndarray, q_to: np.ndarray,
                 T: float = 1.0) -> tuple[float, float]:
     """Peak speeds [m/s] of the vehicle and of the (level, planned) end effector on a
@@ -193,13 +208,7 @@ def peak_speeds(params: SystemParams | np.ndarray, q_from: np.ndarray, q_to: np.
     v_vehicle = 1.875 * float(np.linalg.norm(dq[:3])) / T
     b, _ = _blend(_S_GRID)
     pts = np.empty((_S_GRID.size, 3))
-    q = np.zeros(NQ)
-    pose = np.empty(6)
-    for k in range(_S_GRID.size):
-        for i in _REF_Q:
-            q[i] = q_from[i] + b[k] * dq[i]
-        ee_pose_kernel(p, q, pose)
-        pts[k] = pose[:3]
+    _ee_path(p, np.asarray(q_from, dtype=float), np.asarray(dq, dtype=float), b, pts)
     step = np.linalg.norm(np.diff(pts, axis=0), axis=1) / np.diff(_S_GRID)
     return v_vehicle, float(step.max()) / T
 
