@@ -7,7 +7,7 @@ import os
 import gymnasium as gym
 import numpy as np
 import pytest
-from gymnasium.vector import SyncVectorEnv
+from gymnasium.vector import AutoresetMode, SyncVectorEnv
 
 import quadmanip.gym  # noqa: F401
 from quadmanip.errors import InputError
@@ -21,13 +21,15 @@ OPTS = {"action": "wrench", "action_repeat": 10, "time_limit": 0.5, "lost_distan
 N_ENVS, N_STEPS = (int(v) for v in os.environ.get("QUADMANIP_GYM_VEC", "3x120").split("x"))
 
 
-@pytest.mark.parametrize(("batched", "parallel"), [(True, False), (True, True),
-                                                   (False, None)])
-def test_vector_equals_sync(batched, parallel):
+@pytest.mark.parametrize(("batched", "parallel", "mode"), [
+    (True, False, "next_step"), (True, True, "next_step"), (False, None, "next_step"),
+    (True, False, "same_step"), (False, None, "same_step")])
+def test_vector_equals_sync(batched, parallel, mode):
     ours = make_vec("quadmanip/EEReach-v0", N_ENVS, batched=batched, parallel=parallel,
-                    **OPTS)
+                    autoreset_mode=mode, **OPTS)
     ref = SyncVectorEnv([lambda: gym.make("quadmanip/EEReach-v0", **OPTS)
-                         for _ in range(N_ENVS)])
+                         for _ in range(N_ENVS)],
+                        autoreset_mode=AutoresetMode[mode.upper()])
     o1, _ = ours.reset(seed=11)
     o2, _ = ref.reset(seed=11)
     np.testing.assert_array_equal(o1, o2)
@@ -51,6 +53,15 @@ def test_vector_equals_sync(batched, parallel):
             np.testing.assert_array_equal(r1[4]["_summary"], r2[4]["_summary"])
             np.testing.assert_array_equal(r1[4]["summary"]["status"],
                                           r2[4]["summary"]["status"])
+        if "final_obs" in r2[4]:  # same-step autoreset
+            np.testing.assert_array_equal(r1[4]["_final_obs"], r2[4]["_final_obs"])
+            for i in np.flatnonzero(r2[4]["_final_obs"]):
+                np.testing.assert_array_equal(r1[4]["final_obs"][i], r2[4]["final_obs"][i])
+            f1, f2 = r1[4]["final_info"], r2[4]["final_info"]
+            assert f1.keys() == f2.keys()
+            for k in ("t", "ee_pos_err", "ee_rot_err", "status", "_status"):
+                np.testing.assert_array_equal(f1[k], f2[k])
+            np.testing.assert_array_equal(f1["summary"]["status"], f2["summary"]["status"])
         n_term += int(r1[2].sum())
         n_trunc += int(r1[3].sum())
     assert n_term > 0 and n_trunc > 0
@@ -63,6 +74,8 @@ def test_make_vec_errors():
         make_vec("quadmanip/Nope-v0", 2)
     with pytest.raises(InputError, match="num_envs = 0"):
         make_vec("quadmanip/EEReach-v0", 0)
+    with pytest.raises(InputError, match="autoreset_mode = 'disabled'"):
+        make_vec("quadmanip/EEReach-v0", 1, autoreset_mode="disabled")
     v = make_vec("quadmanip/EEReach-v0", 2, **OPTS)
     v.reset(seed=0)
     with pytest.raises(InputError, match=r"actions: shape \(6,\)"):

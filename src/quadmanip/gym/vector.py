@@ -52,12 +52,25 @@ class QuadmanipVectorEnv(VectorEnv):
         Step all engines in one compiled call (module docstring).
     parallel : bool, optional
         That call over numba's threads (default: from :data:`PARALLEL_FROM` envs).
+    autoreset_mode : {"next_step", "same_step"}
+        Gymnasium's autoreset modes: ``next_step`` (default, module docstring) or
+        ``same_step`` (an ending env is reset in the same step; its last observation
+        and info are in ``infos["final_obs"]`` and ``infos["final_info"]``, as
+        :class:`~gymnasium.vector.SyncVectorEnv` does; what stable-baselines3 expects).
     """
 
-    metadata: dict[str, Any] = {"autoreset_mode": AutoresetMode.NEXT_STEP}
-
     def __init__(self, envs: list[QuadmanipEnv], batched: bool = True,
-                 parallel: bool | None = None) -> None:
+                 parallel: bool | None = None,
+                 autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP) -> None:
+        modes = {m.name.lower(): m for m in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP)}
+        modes |= {m.value: m for m in modes.values()}
+        mode: Any = (autoreset_mode if isinstance(autoreset_mode, AutoresetMode)
+                else modes.get(str(autoreset_mode)))
+        if mode not in modes.values():
+            raise InputError(f"autoreset_mode = {autoreset_mode!r}: allowed next_step, "
+                             "same_step (or gymnasium's AutoresetMode of those)")
+        self.autoreset_mode = mode
+        self.metadata = {"autoreset_mode": mode}
         self.batched = batched
         # numba's threads over the environments pay from a few hundred envs (module
         # docstring: measured); below, the serial compilation of the same batch
@@ -149,13 +162,20 @@ class QuadmanipVectorEnv(VectorEnv):
             return self._step_batched(a)
         obs, reward, term, trunc = self._arrays()
         infos: dict[str, Any] = {}
+        same = self.autoreset_mode == AutoresetMode.SAME_STEP
         for i, env in enumerate(self.envs):
             if self._autoreset[i]:
                 infos = self._reset_env(i, None, obs, infos)
+                continue
+            obs[i], reward[i], term[i], trunc[i], info = env.step(a[i])
+            if same and (term[i] or trunc[i]):
+                infos = self._add_info(infos, {"final_obs": obs[i].copy(),
+                                               "final_info": info}, i)
+                infos = self._reset_env(i, None, obs, infos)
             else:
-                obs[i], reward[i], term[i], trunc[i], info = env.step(a[i])
                 infos = self._add_info(infos, info, i)
-        self._autoreset = term | trunc
+        if not same:
+            self._autoreset = term | trunc
         return obs, reward, term, trunc, infos
 
     def _step_batched(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray,
@@ -198,10 +218,20 @@ class QuadmanipVectorEnv(VectorEnv):
             else:
                 infos[key] = arr
                 infos[f"_{key}"] = mask.copy()
-        for i in np.flatnonzero(term | trunc):
-            infos = self._add_info(infos, {"summary": self.envs[i].summary(
-                LOST if lost[i] else "ok")}, int(i))
-        self._autoreset = term | trunc
+        ended = np.flatnonzero(term | trunc)
+        if self.autoreset_mode == AutoresetMode.NEXT_STEP:
+            for i in ended:
+                infos = self._add_info(infos, {"summary": self.envs[i].summary(
+                    LOST if lost[i] else "ok")}, int(i))
+            self._autoreset = term | trunc
+            return obs, reward, term, trunc, infos
+        for i in ended:  # same-step autoreset: as SyncVectorEnv's (final_obs, final_info)
+            info = {"t": float(t[i]), "ee_pos_err": float(ep[i]), "ee_rot_err": float(er[i]),
+                    "status": status_txt[i],
+                    "summary": self.envs[i].summary(LOST if lost[i] else "ok")}
+            infos = self._add_info(infos, {"final_obs": obs[i].copy(), "final_info": info},
+                                   int(i))
+            infos = self._reset_env(int(i), None, obs, infos)
         return obs, reward, term, trunc, infos
 
     def close_extras(self, **kwargs: Any) -> None:
@@ -211,10 +241,13 @@ class QuadmanipVectorEnv(VectorEnv):
 
 
 def make_vec(env_id: str, num_envs: int, batched: bool = True,
-             parallel: bool | None = None, **kwargs: Any) -> QuadmanipVectorEnv:
+             parallel: bool | None = None,
+             autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
+             **kwargs: Any) -> QuadmanipVectorEnv:
     """``num_envs`` environments ``env_id`` (options as :func:`gymnasium.make`'s keyword
     arguments) as a :class:`QuadmanipVectorEnv` (``batched``: one compiled call per step;
-    ``parallel``: over numba's threads, default from :data:`PARALLEL_FROM` envs).
+    ``parallel``: over numba's threads, default from :data:`PARALLEL_FROM` envs;
+    ``autoreset_mode``: gymnasium's ``next_step`` (default) or ``same_step``).
 
     Raises
     ------
@@ -232,4 +265,4 @@ def make_vec(env_id: str, num_envs: int, batched: bool = True,
         env = gym.make(env_id, disable_env_checker=True, **kwargs).unwrapped
         assert isinstance(env, QuadmanipEnv)
         envs.append(env)
-    return QuadmanipVectorEnv(envs, batched, parallel)
+    return QuadmanipVectorEnv(envs, batched, parallel, autoreset_mode)
