@@ -3,42 +3,65 @@
 (``rotorpy.learning.quadrotor_environments.QuadrotorEnv``, registered as
 ``Quadrotor-v0``: a batched torch ``VecEnv``), at 1, 64 and 1024 environments.
 
-Like with like: random actions in ``[-1, 1]``, our ``action="wrench"`` (thrust,
-torques, joint torques) against RotorPy's ``cmd_motor_speeds``; episodes reset as
-each interface does.  One of our steps is one 1.8 ms control sample of the
-16-state manipulator; one RotorPy step is 10 ms (its default 100 Hz) of a 13-state
-quadrotor with RK4, so simulated seconds per second are printed too.
+Like with like: random actions in ``[-1, 1]``; our ``action="wrench"`` (collective
+thrust, body torques, joint torques, no controller in the loop) beside RotorPy's
+``cmd_ctbm`` (collective thrust and body moments: the same abstraction) and its
+``cmd_motor_speeds`` (its cheapest mode); the ratio is against the faster of the two
+at each size (the strongest peer).  Episodes reset as each interface does (counted).
+One of our steps is one 1.8 ms control sample of the 16-state manipulator (RK4
+substeps, the full-rate log the episode summary needs); one RotorPy step is 10 ms
+(its default 100 Hz) of a 13-state quadrotor with RK4, so simulated seconds per
+second are printed too.  The machine may be shared: each rate is given per wall
+second and per CPU second of this process (``time.process_time``, all threads), with
+the load average.
 
-    nice python benchmarks/bench_gym.py [--sizes 1 64 1024] [--steps 200]
+    nice python benchmarks/bench_gym.py [--sizes 1 64 1024] [--steps 2000]
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import time
+from collections.abc import Callable
 
 import numpy as np
 
+DT_OURS, DT_RP = 1.8e-3, 1e-2
 
-def _ours_env(steps: int) -> float:
+
+def _timed(step: Callable[[np.ndarray], int], acts: np.ndarray) -> tuple[float, float, int]:
+    """(env-steps per wall s, per CPU s, episodes ended) of ``step`` over ``acts``."""
+    n = acts.shape[1] if acts.ndim == 3 else 1
+    step(acts[0])  # warm: compilation, first-call paths
+    ends = 0
+    w, c = time.perf_counter(), time.process_time()
+    for a in acts:
+        ends += step(a)
+    w, c = time.perf_counter() - w, time.process_time() - c
+    return n * len(acts) / w, n * len(acts) / c, ends
+
+
+def _ours_env(steps: int) -> tuple[float, float, int]:
     import gymnasium as gym
 
     import quadmanip.gym  # noqa: F401
 
     env = gym.make("quadmanip/EEReach-v0", action="wrench", disable_env_checker=True)
     env.reset(seed=0)
-    rng = np.random.default_rng(0)
-    acts = rng.uniform(-1, 1, (steps, 6)).astype(np.float32)
-    env.step(acts[0])
-    t = time.perf_counter()
-    for a in acts:
+
+    def step(a: np.ndarray) -> int:
         _, _, term, trunc, _ = env.step(a)
         if term or trunc:
             env.reset()
-    return steps / (time.perf_counter() - t)
+            return 1
+        return 0
+
+    acts = np.random.default_rng(0).uniform(-1, 1, (steps, 6)).astype(np.float32)
+    return _timed(step, acts)
 
 
-def _ours_vec(kind: str, n: int, steps: int) -> float:
+def _ours_vec(kind: str, n: int, steps: int) -> tuple[float, float, int]:
     import gymnasium as gym
     from gymnasium.vector import SyncVectorEnv
 
@@ -49,60 +72,79 @@ def _ours_vec(kind: str, n: int, steps: int) -> float:
                                                disable_env_checker=True)
                               for _ in range(n)])
     else:
-        venv = make_vec("quadmanip/EEReach-v0", n, action="wrench")
+        venv = make_vec("quadmanip/EEReach-v0", n, parallel=kind == "parallel",
+                        action="wrench")
     venv.reset(seed=0)
-    rng = np.random.default_rng(0)
-    acts = rng.uniform(-1, 1, (steps, n, 6)).astype(np.float32)
-    venv.step(acts[0])
-    t = time.perf_counter()
-    for a in acts:
-        venv.step(a)
-    return n * steps / (time.perf_counter() - t)
+
+    def step(a: np.ndarray) -> int:
+        _, _, term, trunc, _ = venv.step(a)
+        return int(np.sum(term | trunc))
+
+    acts = np.random.default_rng(0).uniform(-1, 1, (steps, n, 6)).astype(np.float32)
+    out = _timed(step, acts)
+    venv.close()
+    return out
 
 
-def _rotorpy(n: int, steps: int) -> float:
+def _rotorpy(n: int, steps: int, mode: str) -> tuple[float, float, int]:
     import torch
     from rotorpy.learning.quadrotor_environments import QuadrotorEnv
 
     init = {"x": np.zeros((n, 3)), "v": np.zeros((n, 3)),
             "q": np.tile([0.0, 0.0, 0.0, 1.0], (n, 1)), "w": np.zeros((n, 3)),
             "wind": np.zeros((n, 3)), "rotor_speeds": np.full((n, 4), 1788.53)}
-    init = {k: torch.from_numpy(v).double() for k, v in init.items()}
-    env = QuadrotorEnv(n, init, control_mode="cmd_motor_speeds", render_mode="None")
+    init_t = {k: torch.from_numpy(v).double() for k, v in init.items()}
+    env = QuadrotorEnv(n, init_t, control_mode=mode, render_mode="None")
     env.reset()
-    rng = np.random.default_rng(0)
-    acts = rng.uniform(-1, 1, (steps, n, 4)).astype(np.float32)
-    env.step(acts[0])
-    t = time.perf_counter()
-    for a in acts:
-        env.step(a)
-    return n * steps / (time.perf_counter() - t)
+
+    def step(a: np.ndarray) -> int:
+        _, _, dones, _ = env.step(a)
+        return int(np.sum(dones))
+
+    acts = np.random.default_rng(0).uniform(-1, 1, (steps, n, 4)).astype(np.float32)
+    return _timed(step, acts)
+
+
+def _fmt(r: tuple[float, float, int]) -> str:
+    return f"{r[0]:9.0f} ({r[1]:9.0f}/cpu-s, {r[2]} ends)"
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--sizes", type=int, nargs="+", default=[1, 64, 1024])
-    ap.add_argument("--steps", type=int, default=200, help="steps per size (each env)")
+    ap.add_argument("--steps", type=int, default=2000,
+                    help="steps of each env at 1 env (fewer at larger sizes: n * steps "
+                         "~ 64 * steps / 4)")
     args = ap.parse_args()
     try:
+        import numba
         import torch
 
-        torch.set_num_threads(1)  # like with like: our loop is single-threaded
+        torch.set_num_threads(1)  # RotorPy's batch on one thread, as our serial batch
     except ImportError:  # pragma: no cover
         raise SystemExit("bench_gym needs rotorpy and torch: pip install 'quadmanip[bench]'"
                          ) from None
-    dt_ours, dt_rp = 1.8e-3, 1e-2
-    env_rate = _ours_env(max(args.steps, 500))
-    print(f"quadmanip Env (1 env)            {env_rate:12.0f} env-steps/s "
-          f"({env_rate * dt_ours:8.1f} sim-s/s)")
+    print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs; numba threads "
+          f"{numba.get_num_threads()}; env-steps per wall second (per CPU second, "
+          "episodes ended)")
+    env = _ours_env(args.steps)
+    print(f"quadmanip Env (1 env)  {_fmt(env)}  ({env[0] * DT_OURS:.1f} sim-s/s)")
     for n in args.sizes:
-        steps = max(5, args.steps // max(1, n // 64))
-        rp = _rotorpy(n, steps)
-        sy = _ours_vec("sync", n, steps)
-        ve = _ours_vec("make_vec", n, steps)
-        print(f"n = {n:5d}  rotorpy {rp:10.0f}  SyncVectorEnv {sy:10.0f}  make_vec {ve:10.0f} "
-              f"env-steps/s;  make_vec / rotorpy = {ve / rp:6.2f} (sim-s/s ratio "
-              f"{ve * dt_ours / (rp * dt_rp):6.2f}), make_vec / Sync = {ve / sy:5.2f}")
+        steps = max(30, args.steps * 16 // n // 4) if n > 1 else args.steps // 4
+        rp = {m: _rotorpy(n, steps, m) for m in ("cmd_ctbm", "cmd_motor_speeds")}
+        ours = {"SyncVectorEnv": _ours_vec("sync", n, steps),
+                "make_vec serial": _ours_vec("serial", n, steps)}
+        if n >= 64:
+            ours["make_vec parallel"] = _ours_vec("parallel", n, steps)
+        print(f"n = {n}  ({steps} steps, load {os.getloadavg()[0]:.1f})")
+        for m, r in rp.items():
+            print(f"  rotorpy {m:17s} {_fmt(r)}")
+        best = max(rp.values(), key=lambda r: r[0])
+        best_cpu = max(rp.values(), key=lambda r: r[1])
+        for k, r in ours.items():
+            print(f"  {k:25s} {_fmt(r)}   / rotorpy: {r[0] / best[0]:7.1f}x wall, "
+                  f"{r[1] / best_cpu[1]:7.1f}x per cpu-s (sim-s ratio "
+                  f"{r[0] * DT_OURS / (best[0] * DT_RP):6.2f}x)")
 
 
 if __name__ == "__main__":
