@@ -1,19 +1,21 @@
 """The compiled environment step: one implementation for ``Env.step`` and the batch.
 
 :func:`env_step` is everything one environment step does after the action has been
-checked and mapped to physical inputs (whole-array numpy, ``QuadmanipEnv.inputs``):
-write the inputs into the controller's command bundle, run the engine's chunk
+checked for shape and finiteness: clip it, map it to the physical inputs (affine per
+entry, ``QuadmanipEnv.action_map``) written into the controller's command bundle,
+run the engine's chunk
 (:func:`quadmanip.sim._loop.run_chunk`), observe (:func:`~quadmanip.gym._obs.observe`)
 with the last-finite fallback, the flags and the weighted reward.
 :func:`batch_step` is ``prange`` over environments of :func:`env_step` (each
-environment owns its bundles, so the iterations share nothing they write).
+environment owns its bundles, so the iterations share nothing they write);
+:func:`batch_step_serial` the same source compiled without threads.
 
 The loop's position of each environment lives in a small int row (:data:`TRACK`)
 instead of the :class:`~quadmanip.sim.engine.Engine` attributes, so the compiled call
 reads and writes it; the engine is synced from it where Python needs it (episode
-end, summary).  Measured on the 2-core machine at load ~1 (``docs/gym.md``): the
-Python bookkeeping this replaced was ~45 us per env-step; what is left per step is a
-dozen whole-array numpy operations (~1 us per env-step at 64 envs).
+end, summary).  Measured (CPU time, ``docs/gym.md``): the Python bookkeeping this
+replaced was ~45 us per env-step; now the compiled call is ~5 us per env-step at 64
+envs (the simulation itself), Python ~16 us per step at 64 envs, ~30 us at 1.
 """
 
 from __future__ import annotations
