@@ -7,6 +7,8 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import quadmanip.gym  # noqa: F401  (registers the ids)
 from quadmanip.errors import InputError
@@ -120,3 +122,40 @@ def test_domain_randomisation_seeded():
         assert 1.0 <= d["body.m"] <= 1.4
         seen.append(d["body.m"])
     assert seen[0] == seen[1] and len(set(seen)) == 4
+
+
+_MAPPED: dict[str, object] = {}
+
+
+def _mapped_env(action):
+    if action not in _MAPPED:
+        env = gym.make(REACH, action=action, disable_env_checker=True).unwrapped
+        env.reset(seed=0)
+        _MAPPED[action] = env
+    return _MAPPED[action]
+
+
+@settings(max_examples=40, deadline=None)
+@given(action=st.sampled_from(["wrench", "attitude", "residual"]),
+       a=st.lists(st.floats(-2.0, 2.0), min_size=6, max_size=6))
+def test_action_map_is_the_documented_one(action, a):
+    # the compiled step's affine map (offset + gain * clip(a)) against the formulas of
+    # the class docstring written out here (ActionLimits.wrench for the wrench)
+    env = _mapped_env(action)
+    env.reset(seed=0)
+    env.step(np.array(a))
+    got = env.engine.controller.cparams[:6]
+    c = np.clip(np.array(a), -1.0, 1.0)
+    lim = env.limits
+    t0, t1 = lim.thrust
+    if action == "wrench":
+        want = lim.wrench(c)
+        assert np.all(env.engine.controller.cparams[6:] == 0.0)
+    elif action == "residual":
+        want = c * env.residual_scale * lim.scale()
+    else:
+        lo, hi = lim.joints[:, 0], lim.joints[:, 1]
+        want = np.concatenate([[t0 + 0.5 * (c[0] + 1.0) * (t1 - t0)],
+                               c[1:3] * env.max_tilt_d, [c[3] * np.pi],
+                               lo + 0.5 * (c[4:6] + 1.0) * (hi - lo)])
+    np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
