@@ -8,7 +8,7 @@ the small stable-baselines3 adapter below); evaluation is on held-out seeds (fro
 the same seeds: the return and the final-hold end-effector error per episode.
 
     nice python examples/gym/ppo.py [--steps 100000] [--envs 16] [--eval 20]
-                                    [--log-std-init 0]
+                                    [--log-std-init 0] [--normalize]
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ from quadmanip.gym import QuadmanipVectorEnv
 try:
     import torch
     from stable_baselines3 import PPO
-    from stable_baselines3.common.vec_env import VecEnv
+    from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 except ImportError as err:  # pragma: no cover
     raise SystemExit("examples/gym/ppo.py needs stable-baselines3: "
                      "pip install 'quadmanip[rl]'") from err
@@ -79,14 +79,17 @@ class SB3Vec(VecEnv):
         return [False] * self.num_envs
 
 
-def episode(policy: PPO | None, seed: int, controller: str) -> tuple[float, float, str]:
-    """Return, final-hold mean EE error [m] and status of one held-out episode."""
+def episode(policy: PPO | None, seed: int, controller: str,
+            norm: VecNormalize | None = None) -> tuple[float, float, str]:
+    """Return, final-hold mean EE error [m] and status of one held-out episode (the
+    observation normalised by training's statistics ``norm`` where given)."""
     env = gym.make(ENV, **(OPTS | {"controller": controller}))
     obs, _ = env.reset(seed=seed)
     total = 0.0
     while True:
+        o = obs if norm is None else norm.normalize_obs(obs)
         a = (np.zeros(6, np.float32) if policy is None
-             else policy.predict(obs, deterministic=True)[0])
+             else policy.predict(o, deterministic=True)[0])
         obs, r, term, trunc, info = env.step(a)
         total += float(r)
         if term or trunc:
@@ -111,20 +114,27 @@ def main() -> None:
     ap.add_argument("--log-std-init", type=float, default=0.0,
                     help="initial log std of the Gaussian policy (SB3's default 0: a "
                          "residual noise of the whole residual range)")
+    ap.add_argument("--normalize", action="store_true",
+                    help="VecNormalize observations and rewards (the end-effector error "
+                         "is mm against positions of m)")
     args = ap.parse_args()
     torch.set_num_threads(1)
     venv = quadmanip.gym.make_vec(ENV, args.envs, autoreset_mode="same_step", **OPTS)
-    model = PPO("MlpPolicy", SB3Vec(venv, seed=0), n_steps=256, batch_size=256, seed=0,
+    train: VecEnv = SB3Vec(venv, seed=0)
+    norm = VecNormalize(train) if args.normalize else None
+    model = PPO("MlpPolicy", norm or train, n_steps=256, batch_size=256, seed=0,
                 verbose=0, policy_kwargs={"log_std_init": args.log_std_init})
     t0 = time.perf_counter()
     model.learn(total_timesteps=args.steps)
+    if norm is not None:
+        norm.training = False
     print(f"PPO {args.steps} steps on {args.envs} batched envs ({OPTS}, log_std_init "
-          f"{args.log_std_init}): "
+          f"{args.log_std_init}, normalize {args.normalize}): "
           f"{time.perf_counter() - t0:.0f} s wall")
     seeds = range(10_000, 10_000 + args.eval)
     report("FBL (zero residual)", [episode(None, s, "fbl") for s in seeds])
     report("FMRLC (zero residual)", [episode(None, s, "fmrlc") for s in seeds])
-    report("FMRLC + PPO residual", [episode(model, s, "fmrlc") for s in seeds])
+    report("FMRLC + PPO residual", [episode(model, s, "fmrlc", norm) for s in seeds])
 
 
 if __name__ == "__main__":
