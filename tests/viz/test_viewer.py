@@ -97,20 +97,45 @@ def test_view_missing_csv(tmp_path, capsys):
     assert "no timeseries.csv" in capsys.readouterr().err
 
 
+#: Chromium flags for a closed network (background services would try to connect).
+CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                 "--disable-background-networking", "--disable-component-update",
+                 "--disable-sync"]
+
+
+def _chromium() -> str | None:
+    """A Chromium for playwright: the system's (Debian's ``chromium``), else playwright's."""
+    import shutil
+
+    return shutil.which("chromium") or shutil.which("chromium-browser")
+
+
 def test_screenshot_in_headless_browser(viewer, tmp_path):
+    """The page renders the scene in a real browser: the 3-D canvas is drawn (WebGL,
+    software) and moving the time changes the pixels."""
     sync_api = pytest.importorskip("playwright.sync_api", reason="playwright not installed")
+    exe = _chromium()
+    shots = []
     try:
         with sync_api.sync_playwright() as p:
-            browser = p.chromium.launch()
+            browser = p.chromium.launch(executable_path=exe, args=CHROMIUM_ARGS,
+                                        headless=True)
             page = browser.new_page(viewport={"width": 800, "height": 600})
             page.goto(viewer.url)
-            page.wait_for_timeout(3000)
-            shot = tmp_path / "viewer.png"
-            page.screenshot(path=str(shot))
+            page.wait_for_selector("canvas", timeout=30000)
+            for t in (0.0, 1.95):
+                get(f"{viewer.api_url}/seek?t={t}")
+                page.wait_for_timeout(2500)
+                shot = tmp_path / f"viewer_{t}.png"
+                page.screenshot(path=str(shot))
+                shots.append(shot)
             browser.close()
-    except Exception as exc:  # noqa: BLE001 - no chromium build: skip, not fail
-        pytest.skip(f"chromium not available: {exc}")
+    except sync_api.Error as exc:  # no browser build on this machine: skip, not fail
+        if "Executable doesn't exist" in str(exc) or "Failed to launch" in str(exc):
+            pytest.skip(f"chromium not available: {str(exc).splitlines()[0]}")
+        raise
     import imageio.v2 as iio
 
-    img = iio.imread(shot)
-    assert img.std() > 5  # not a blank page
+    a, b = (iio.imread(s).astype(float) for s in shots)
+    assert a.std() > 5  # not a blank page
+    assert np.abs(a - b).mean() > 0.05  # the scene moved with the time

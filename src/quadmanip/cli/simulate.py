@@ -205,8 +205,15 @@ def simulate_cmd(
         "--log-format", help="also write flight.mcap (Foxglove, PlotJuggler) or "
         "flight.parquet")] = None,
     animate: Annotated[bool, typer.Option("--animate", help="also render flight.mp4")] = False,
-    view: Annotated[bool, typer.Option("--view", help="open the browser viewer on the run")
-                    ] = False,
+    view: Annotated[bool, typer.Option(
+        "--view", help="follow the run live in the browser viewer (it keeps serving the "
+        "finished run until Ctrl-C)")] = False,
+    view_speed: Annotated[float, typer.Option(
+        "--view-speed", help="with --view: simulated seconds per wall second (0: as fast as "
+        "possible)")] = 1.0,
+    view_port: Annotated[int, typer.Option(
+        "--view-port", help="with --view: the viewer's port (0: any free port; its JSON API "
+        "listens on the next one)")] = 8080,
 ) -> None:
     """Fly a scenario (default: the thesis mission; rig_roll, rig_pitch, rig_yaw: the
     thesis's test rigs) and write timeseries.csv, summary.json and figures.
@@ -215,24 +222,31 @@ def simulate_cmd(
     and swapped in when complete (``COMPLETE`` marker, ``provenance.json``); Ctrl-C
     or SIGTERM leave the previous results intact (exit 130 / 143).
     """
-    from .viz import check_run_outputs, serve_after_run, write_run_outputs
+    from .viz import check_run_outputs, keep_serving, run_live, write_run_outputs
 
-    check_run_outputs(log_format, animate, view)
+    check_run_outputs(log_format, animate, view, view_speed)
     sc = _scenario(scenario, controller, estimator)
+    if view and sc.is_rig:
+        raise QuadmanipError(f"--view: {sc.name!r} is a test rig (one free axis, no arm): the "
+                             "viewer draws missions")
     suffix = "-dcm" if sc.estimator == "dcm" and estimator is not None else ""
     default = (short_name(sc.name) + suffix if sc.is_rig
                else f"{short_name(sc.name)}-{sc.controller}{suffix}")
     inputs = _inputs(scenario, sc)
     out_dir = _out_folder(out, default, inputs)
-    res = _run(sc)
+    viewer = None
+    if view:
+        res, viewer = run_live(sc, view_speed, view_port)
+    else:
+        res = _run(sc)
     with atomic_folder(out_dir, inputs=inputs, what="--out",
                        record=res.provenance(command="simulate")) as staging:
         written = res.write_files(staging, plots=not no_plots)
         written += write_run_outputs(res, staging, log_format, animate)
     files = [out_dir / f.relative_to(staging) for f in written]
     _print_summary(res, files)
-    if view:
-        serve_after_run(res, out_dir)
+    if viewer is not None:
+        keep_serving(viewer)
     if not res.stable:
         console.print(f"[bold red]{escape(res.message)}[/] (data up to then written)")
         raise typer.Exit(EXIT_DIVERGED)

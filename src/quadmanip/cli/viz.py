@@ -65,7 +65,8 @@ def animate_cmd(
                   f"{info.path.stat().st_size / 1e6:.2f} MB, rendered in {info.seconds:.1f} s)")
 
 
-def check_run_outputs(log_format: str | None, animate: bool, view: bool) -> None:
+def check_run_outputs(log_format: str | None, animate: bool, view: bool,
+                      view_speed: float = 1.0) -> None:
     """Before a run: the options of ``simulate --log-format/--animate/--view`` are valid and
     their packages installed (one-line error naming the extra otherwise)."""
     if log_format is not None:
@@ -80,6 +81,9 @@ def check_run_outputs(log_format: str | None, animate: bool, view: bool) -> None
         from ..viz.viewer import require_viewer
 
         require_viewer()
+        from ..viz.live import check_speed
+
+        check_speed(view_speed)
 
 
 def write_run_outputs(result: object, out_dir: Path, log_format: str | None,
@@ -126,14 +130,48 @@ def view_cmd(
         console.print("viewer stopped")
 
 
-def serve_after_run(result: object, out_dir: Path) -> None:
-    """``simulate --view``: serve the finished run (the loop is compiled and does not
-    stream, so the viewer opens when the run ends)."""
-    from ..logs import run_from_result
-    from ..viz.viewer import serve
+def run_live(scenario: object, speed: float, port: int) -> tuple[object, object]:
+    """``simulate --view``: fly ``scenario`` with the viewer following it live (a
+    progress bar beside it); returns ``(result, viewer)``, the viewer still serving."""
+    from ..viz.live import simulate_live
 
+    bar = _LiveProgress()
     try:
-        serve(run_from_result(result),  # type: ignore[arg-type]
-              on_ready=_announce)
-    except KeyboardInterrupt:  # stopping the viewer keeps the run's own exit code
+        return simulate_live(scenario, speed, port=port, on_ready=_announce,  # type: ignore[arg-type]
+                             progress=bar)
+    finally:
+        bar.close()
+
+
+class _LiveProgress:
+    """The run's progress while the viewer follows it (rich, transient)."""
+
+    def __init__(self) -> None:
+        from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+        self.bar = Progress(TextColumn("live"), BarColumn(),
+                            TextColumn("{task.percentage:>3.0f}%"), TimeElapsedColumn(),
+                            console=console, transient=True)
+        self.task = self.bar.add_task("live", total=1.0)
+        self.bar.start()
+
+    def __call__(self, fraction: float) -> None:
+        self.bar.update(self.task, completed=fraction)
+
+    def close(self) -> None:
+        self.bar.stop()
+
+
+def keep_serving(viewer: object) -> None:
+    """After ``simulate --view``'s files are written: serve the finished run until
+    Ctrl-C (which keeps the run's own exit code)."""
+    import time
+
+    try:  # a Ctrl-C during the announcement is the same request to stop
+        console.print("viewer: showing the finished run (Ctrl-C to stop)")
+        while True:
+            time.sleep(3600)
+    except KeyboardInterrupt:
         console.print("viewer stopped")
+    finally:
+        viewer.close()  # type: ignore[attr-defined]

@@ -55,9 +55,9 @@ from ..signals import (
 )
 from ..state import IPHI, IPSI, ITH1, ITH2, ITHETA, IX, IY, IZ, NQ, NU, NV, NX
 from ._sensing import N_SENSORS, S_ACCEL, ST_COUNT
-from .columns import COL, EST_NAMES, N_LOG, SENSOR_COUNT_NAMES
+from .columns import COL, EST_NAMES, LOG_COLUMNS, N_LOG, SENSOR_COUNT_NAMES
 
-__all__ = ["FULL", "STORED", "assemble", "ee_columns", "log_sample"]
+__all__ = ["FULL", "STORED", "assemble", "ee_columns", "STORED_ONLY", "full_table", "log_sample"]
 
 #: Number of vehicle entries of ``q`` (and of ``v``) the controller's view logs.
 N_EST = len(EST_NAMES) // 2
@@ -158,7 +158,17 @@ def ee_columns(p, q, q_level, ee, ee_d, pos_err, rot_err):
         rot_err[k] = rotation_angle(T[:3, :3], Td[:3, :3])
 
 
-def _full_table(full: np.ndarray, Tc: float, p: np.ndarray, has_arm: bool) -> np.ndarray:
+#: The stored log's blocks: (first LOG_COLUMNS name, offset in ``stored``, width).
+STORED_BLOCKS: tuple[tuple[str, int, int], ...] = (
+    ("u1", S_PWM, N_ROTORS), ("T", S_U, NU), ("T_cmd", S_CMD, NU),
+    ("omega1", S_OMEGA, N_ROTORS), ("payload_mass", S_PAYLOAD, 1),
+    (SENSOR_COUNT_NAMES[0], S_COUNTS, N_COUNTED))
+#: LOG_COLUMNS names only the stored log holds (every other column is full-rate).
+STORED_ONLY: frozenset[str] = frozenset(
+    LOG_COLUMNS[COL[name] + i] for name, _off, width in STORED_BLOCKS for i in range(width))
+
+
+def full_table(full: np.ndarray, Tc: float, p: np.ndarray, has_arm: bool) -> np.ndarray:
     """The full-rate columns of LOG_COLUMNS that derive from ``full`` (others NaN)."""
     n = full.shape[0]
     out = np.full((n, N_LOG), np.nan)
@@ -212,13 +222,11 @@ def assemble(full: np.ndarray, stored: np.ndarray, every: int, Tc: float, p: np.
     """``(log, full_table)``: the LOG_COLUMNS table at the stored samples (every
     ``every``-th of the ``len(full)`` samples) and the full-rate table (the stored
     columns NaN between stored samples) the summary reads."""
-    tab = _full_table(full, Tc, p, has_arm)
+    tab = full_table(full, Tc, p, has_arm)
     log = tab[::every].copy()
     m = log.shape[0]
     s = stored[:m]
-    for name, off, width in (("u1", S_PWM, N_ROTORS), ("T", S_U, NU), ("T_cmd", S_CMD, NU),
-                             ("omega1", S_OMEGA, N_ROTORS), ("payload_mass", S_PAYLOAD, 1),
-                             (SENSOR_COUNT_NAMES[0], S_COUNTS, N_COUNTED)):
+    for name, off, width in STORED_BLOCKS:
         c = COL[name]
         log[:, c:c + width] = s[:, off:off + width]
     if every == 1:

@@ -42,7 +42,7 @@ from ..signals import (
 from ..state import IPHI, ITHETA, IZ, NX, UT
 from ..trajectory import PiecewiseQuintic, PoseTarget, mission_plan
 from . import _loop
-from ._log import F_SIZE, S_SIZE, assemble
+from ._log import F_SIZE, S_PAYLOAD, S_SIZE, STORED_ONLY, assemble, full_table
 from .columns import COL
 from .envelope import Envelope, lost_radius
 from .plants import PLANT_KINDS, plant_constants, plant_id
@@ -262,6 +262,27 @@ class Engine:
             c[:cmd.size] = cmd
             self.controller.set_command(c)
         return self.advance(1)
+
+    def log_columns(self, k0: int = 0, k1: int | None = None) -> dict[str, np.ndarray]:
+        """The log columns of samples ``k0 .. k1 - 1`` already run (default: to the
+        current sample), at the full rate: what a live view draws while the run goes on.
+
+        Every :data:`~quadmanip.sim.columns.LOG_COLUMNS` entry the full-rate log defines
+        (time, state, desired configuration and end-effector pose, the errors,
+        estimates, saturation flags) plus ``payload_mass``; the columns only the stored
+        log holds (PWM, inputs, rotor speeds, sensor counts) are left out.  One pass of
+        the post-run kernel over the rows asked for (~0.3 us per sample), so a viewer
+        that asks for the new rows only pays for each sample once.
+        """
+        done = self.k if self.status == STATUS_OK else self._k_end
+        k1 = done if k1 is None else min(int(k1), done)
+        k0 = max(0, min(int(k0), k1))
+        tab = full_table(self._full[k0:k1], self.Tc, self._p_true, self._has_arm)
+        tab[:, COL["t"]] = np.arange(k0, k1) * self.Tc  # as the whole run's table has it
+        out = {name: tab[:, c] for name, c in COL.items() if name not in STORED_ONLY}
+        if self.every == 1:  # the payload carried: stored every sample only then
+            out["payload_mass"] = self._stored[k0:k1, S_PAYLOAD].copy()
+        return out
 
     def run(self, progress: Callable[[float], None] | None = None) -> SimResult:
         """Run to the end and return the result."""
