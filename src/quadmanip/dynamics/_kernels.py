@@ -747,14 +747,23 @@ def rk4_step(p, x, u, mp, obar, dt, out):
 
 
 @njit(cache=True)
-def interaction_wrench_kernel(p, q, v, vdot, mp, out):
-    """Wrench ``out`` (6,) = ``[F_mq, M_mq]`` in {B} of the arm (links 0, 1, 2, payload)
-    on the quadrotor at the accelerations ``vdot`` (8,), public coordinates (Eq.
-    interact_f_M); same contract as :func:`interaction_wrench_kane`.
+def arm_terms_kernel(p, q, v, mp):
+    """The arm's terms at ``(q, v)``, once: ``(k, Ma, ha, R, v_b)`` (the parameter
+    constants, the arm-only mass matrix's upper triangle, bias, ``R_IB`` and ``v_b`` of
+    ``_generated.arm_terms``).  They do not depend on the accelerations, so a caller that
+    needs the wrench or the joint terms at several accelerations of one state (the FBL
+    controller: three, ~0.2 us each) evaluates them once and applies
+    :func:`wrench_from_terms` / :func:`joint_terms_from_terms`."""
+    k = _gen.body_constants(p, mp)
+    Ma, ha, R, vb = _gen.arm_terms(k, _state(q, v))
+    return k, Ma, ha, R, vb
 
-    It is minus the arm-only rows 0..5 of ``M_a nu_dot + h_a``.
-    """
-    Ma, ha, R, vb = _gen.arm_terms(_gen.body_constants(p, mp), _state(q, v))
+
+@njit(cache=True, inline="always")
+def wrench_from_terms(terms, v, vdot, out):
+    """``out`` (6,) = ``[F_mq, M_mq]`` in {B} at accelerations ``vdot`` (8,) from
+    :func:`arm_terms_kernel`'s ``terms`` (see :func:`interaction_wrench_kernel`)."""
+    _k, Ma, ha, R, vb = terms
     n0, n1, n2 = _nu_lin(R, v, vb, vdot[0], vdot[1], vdot[2])
     nud = (n0, n1, n2, vdot[3], vdot[4], vdot[5], vdot[6], vdot[7])
     for i in range(6):
@@ -764,13 +773,11 @@ def interaction_wrench_kernel(p, q, v, vdot, mp, out):
         out[i] = -s
 
 
-@njit(cache=True)
-def arm_joint_terms_kernel(p, q, v, base_acc, mp, M_arm, N_arm):
-    """Joint-space terms (Eqs. arm1-arm2): ``M_arm theta_dd = tau_j + N_arm`` given the
-    base's accelerations ``base_acc`` (6,) (public coordinates); same contract as
-    :func:`arm_joint_terms_kane`.  ``N = -(M_jb nu_dot_b + h_j + b qd)``."""
-    k = _gen.body_constants(p, mp)
-    Ma, ha, R, vb = _gen.arm_terms(k, _state(q, v))
+@njit(cache=True, inline="always")
+def joint_terms_from_terms(terms, v, base_acc, M_arm, N_arm):
+    """``M_arm``, ``N_arm`` of :func:`arm_joint_terms_kernel` at the base accelerations
+    ``base_acc`` (6,) from :func:`arm_terms_kernel`'s ``terms``."""
+    k, Ma, ha, R, vb = terms
     n0, n1, n2 = _nu_lin(R, v, vb, base_acc[0], base_acc[1], base_acc[2])
     nud = (n0, n1, n2, base_acc[3], base_acc[4], base_acc[5])
     for i in range(2):
@@ -782,6 +789,25 @@ def arm_joint_terms_kernel(p, q, v, base_acc, mp, M_arm, N_arm):
         M_arm[i, 1] = Ma[_ut(6 + i, 7)]
     N_arm[0] -= k[_gen.K_B1] * v[6]
     N_arm[1] -= k[_gen.K_B2] * v[7]
+
+
+@njit(cache=True)
+def interaction_wrench_kernel(p, q, v, vdot, mp, out):
+    """Wrench ``out`` (6,) = ``[F_mq, M_mq]`` in {B} of the arm (links 0, 1, 2, payload)
+    on the quadrotor at the accelerations ``vdot`` (8,), public coordinates (Eq.
+    interact_f_M); same contract as :func:`interaction_wrench_kane`.
+
+    It is minus the arm-only rows 0..5 of ``M_a nu_dot + h_a``.
+    """
+    wrench_from_terms(arm_terms_kernel(p, q, v, mp), v, vdot, out)
+
+
+@njit(cache=True)
+def arm_joint_terms_kernel(p, q, v, base_acc, mp, M_arm, N_arm):
+    """Joint-space terms (Eqs. arm1-arm2): ``M_arm theta_dd = tau_j + N_arm`` given the
+    base's accelerations ``base_acc`` (6,) (public coordinates); same contract as
+    :func:`arm_joint_terms_kane`.  ``N = -(M_jb nu_dot_b + h_j + b qd)``."""
+    joint_terms_from_terms(arm_terms_kernel(p, q, v, mp), v, base_acc, M_arm, N_arm)
 
 
 @njit(cache=True)

@@ -1039,8 +1039,7 @@ STEP_BAD_MAG = 3  #: mag not of length 3 or infinite
 STEP_BAD_DT = 4  #: dt negative or not finite
 
 
-@njit("int64(float64[::1], float64[::1], float64[::1], float64[::1], boolean, float64)",
-      cache=True)
+@njit(cache=True)  # compiled at the first call, not at import (issue 9: cold start)
 def dcm_filter_step(work: np.ndarray, gyro_b: np.ndarray, accel_b: np.ndarray,
                     mag_b: np.ndarray, use_mag: bool, dt: float) -> int:
     """Check one sample, run :func:`dcm_update`, write the quaternion: one compiled call.
