@@ -107,7 +107,9 @@ class QuadmanipVectorEnv(VectorEnv):
         eng = env.engine
         assert eng is not None
         self._plain[i] = eng._sense is None
-        if self._list is not None:
+        # an env flying the estimator keeps its stale entry (other bundle types): the
+        # batch is not used until it is back on the true state
+        if self._list is not None and self._plain[i]:
             self._list[i] = env.bundles()
         return self._add_info(infos, info, i)
 
@@ -138,9 +140,6 @@ class QuadmanipVectorEnv(VectorEnv):
         infos: dict[str, Any] = {}
         for i, s in enumerate(seeds):
             infos = self._reset_env(i, s, obs, infos)
-        if self.batched:
-            self._list = List([e.bundles() for e in self.envs])
-            self._entry = None
         return obs, infos
 
     def _check(self, actions: Any) -> np.ndarray:
@@ -158,7 +157,10 @@ class QuadmanipVectorEnv(VectorEnv):
                                           dict[str, Any]]:
         """Step every environment with its row of ``actions`` (num_envs, n)."""
         a = self._check(actions)
-        if self._list is not None and self._plain.all():
+        if self.batched and self._plain.all():
+            if self._list is None:  # built once every env is on the true state
+                self._list = List([e.bundles() for e in self.envs])
+                self._entry = None
             return self._step_batched(a)
         obs, reward, term, trunc = self._arrays()
         infos: dict[str, Any] = {}
