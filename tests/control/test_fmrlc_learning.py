@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from quadmanip.control import FMRLCController
 from quadmanip.control.fmrlc import A_Z, FS_STARTED, FMRLCGains, FMRLCLoop, _adaptive_loop
@@ -16,7 +17,8 @@ def run_square_wave(learn: bool, periods: int = 12):
     """Plant y' = -y + 2 u, reference a +-1 square wave of period 4 s."""
     loop = FMRLCLoop(g_e=1.0, g_c=0.5, g_u=2.0, g_ye=2.0, g_yc=0.5, g_p=0.05, tau=0.3,
                      T_a=0.0, g_e_max=1.0, g_c_max=0.5)
-    ctrl = FMRLCController(thesis(), DT, FMRLCGains(z=loop, learn=learn))
+    # hover_prior off: the Z loop here is a generic first-order plant, its rules start at 0
+    ctrl = FMRLCController(thesis(), DT, FMRLCGains(z=loop, learn=learn, hover_prior=False))
     cp, cs = ctrl.cparams, ctrl.cstate
     act_i = np.empty(MAX_ACTIVE, dtype=np.int64)
     act_j = np.empty(MAX_ACTIVE, dtype=np.int64)
@@ -57,7 +59,8 @@ def test_model_following_error_falls_period_after_period():
 def test_centres_bounded_when_the_plant_does_not_respond():
     loop = FMRLCLoop(g_e=1.0, g_c=0.5, g_u=2.0, g_ye=2.0, g_yc=0.5, g_p=0.2, tau=0.3,
                      T_a=0.0, g_e_max=1.0, g_c_max=0.5)
-    ctrl = FMRLCController(thesis(), DT, FMRLCGains(z=loop, centre_bound=0.8))
+    ctrl = FMRLCController(thesis(), DT, FMRLCGains(z=loop, centre_bound=0.8,
+                                                    hover_prior=False))
     act_i = np.empty(MAX_ACTIVE, dtype=np.int64)
     act_j = np.empty(MAX_ACTIVE, dtype=np.int64)
     act_mu = np.empty(MAX_ACTIVE)
@@ -68,3 +71,25 @@ def test_centres_bounded_when_the_plant_does_not_respond():
         ctrl.cstate[FS_STARTED] = 1.0
     c = ctrl.centres("z")
     assert np.max(np.abs(c)) == 0.8
+
+
+def test_unlearned_thrust_rules_give_the_nominal_hover_thrust():
+    """Before any learning every Z rule gives the nominal model's hover thrust (the prior
+    of the rule base), whatever the error: an excursion onto never-learned rules cannot
+    cut the thrust to zero (the loss of random mission 1000/10, docs/fuzzy.md)."""
+    p = thesis()
+    ctrl = FMRLCController(p, DT)
+    act_i = np.empty(MAX_ACTIVE, dtype=np.int64)
+    act_j = np.empty(MAX_ACTIVE, dtype=np.int64)
+    act_mu = np.empty(MAX_ACTIVE)
+    work = np.empty(WORK_SIZE)
+    hover = p.total_mass * p.environment.g
+    for e, c in ((0.0, 0.0), (-0.3, 0.1), (0.7, -2.0), (-5.0, 5.0)):
+        ctrl.reset()
+        u = _adaptive_loop(ctrl.cparams, ctrl.cstate, A_Z, e, c, 0.0, 0.0, False, COG,
+                           act_i, act_j, act_mu, work)
+        assert u == pytest.approx(hover, rel=1e-12), (e, c)
+    thesis_set = FMRLCController(p, DT, FMRLCGains(set="thesis"))
+    u0 = _adaptive_loop(thesis_set.cparams, thesis_set.cstate, A_Z, 0.3, 0.0, 0.0, 0.0, False,
+                        COG, act_i, act_j, act_mu, work)
+    assert u0 == 0.0  # the thesis's empty rule base, kept as the named set

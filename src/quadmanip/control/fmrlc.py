@@ -101,7 +101,8 @@ FP_TA = 7
 FP_GE_MAX = 8
 FP_GC_MAX = 9
 FP_BOUND = 10
-FP_STRIDE = 11
+FP_C0 = 11  # prior of every rule's centre (fraction of g_u): the value before learning
+FP_STRIDE = 12
 # global cparams
 FG_METHOD = 0
 FG_DT = 1
@@ -196,7 +197,7 @@ PROJECT_FMRLC_XY: tuple[float, float] = (13.38, 27.01)
 #: a scenario with ``estimator = "dcm"``).
 FMRLC_GAIN_SETS: dict[str, dict[str, object]] = {
     "project": {},
-    "thesis": {**THESIS_FMRLC_LOOPS, "bounded": False},
+    "thesis": {**THESIS_FMRLC_LOOPS, "bounded": False, "hover_prior": False},
     "dcm": {"xy": DFLC_DCM_GAINS},
 }
 
@@ -228,6 +229,9 @@ class FMRLCGains(BaseModel):
     centre_bound: float = Field(1.0, gt=0, description="bound of the learned centres, as a "
                                 "fraction of the output universe")
     mu_min: float = Field(1e-9, ge=0, description="degree above which a rule is active")
+    hover_prior: bool = Field(True, description="the Z loop's rules start at the nominal "
+                              "hover thrust (False: at zero thrust, the thesis's empty "
+                              "rule base)")
     bounded: bool = Field(True, description="centres within the actuator authority and "
                           "auto-tuned input gains below the rated-payload ceilings")
 
@@ -261,6 +265,8 @@ class FMRLCGains(BaseModel):
             c[b + FP_TAU], c[b + FP_TA] = lp.tau, lp.T_a
             c[b + FP_GE_MAX], c[b + FP_GC_MAX] = ge_max, gc_max
             c[b + FP_BOUND] = bound
+            if name == "z" and self.hover_prior:
+                c[b + FP_C0] = min(bound, params.total_mass * params.environment.g / g_u)
         c[FG_DFLC:FG_DFLC + DF_NPARAM] = self.xy.to_array(dt, params)
         c[FG_EINV:FG_EINV + 16] = Einv.ravel()
         return c
@@ -283,6 +289,7 @@ def _adaptive_loop(cp, cs, loop, r, r_dot, y, y_dot, learn, method, act_i, act_j
         cs[s + FL_BLK_E] = 0.0
         cs[s + FL_BLK_C] = 0.0
         cs[s + FL_BLK_T] = 0.0
+        cs[s + FL_CENTRES:s + FL_CENTRES + NC] = cp[b + FP_C0]
     # reference model, exact discretisation of 1 / (tau s + 1)
     a = 1.0 - math.exp(-dt / cp[b + FP_TAU])
     cs[s + FL_YM] += a * (r - cs[s + FL_YM])
