@@ -93,3 +93,22 @@ def test_unlearned_thrust_rules_give_the_nominal_hover_thrust():
     u0 = _adaptive_loop(thesis_set.cparams, thesis_set.cstate, A_Z, 0.3, 0.0, 0.0, 0.0, False,
                         COG, act_i, act_j, act_mu, work)
     assert u0 == 0.0  # the thesis's empty rule base, kept as the named set
+
+
+def test_attitude_rules_start_as_the_inverse_models_table():
+    """Before learning, the phi/theta rule bases are the fuzzy inverse model's own table
+    (``clip(E_i + C_j, -1, 1)``, prior 1): a saturated attitude error commands the whole
+    authority instead of nothing; the other loops start empty (Z at hover)."""
+    from quadmanip.control.fuzzy import FIM_CENTRES
+
+    ctrl = FMRLCController(thesis(), DT)
+    act_i = np.empty(MAX_ACTIVE, dtype=np.int64)
+    act_j = np.empty(MAX_ACTIVE, dtype=np.int64)
+    act_mu = np.empty(MAX_ACTIVE)
+    work = np.empty(WORK_SIZE)
+    for loop in range(6):  # initialise every loop's rule base (first sample)
+        _adaptive_loop(ctrl.cparams, ctrl.cstate, loop, 0.0, 0.0, 0.0, 0.0, False, COG,
+                       act_i, act_j, act_mu, work)
+    np.testing.assert_allclose(ctrl.centres("phi"), FIM_CENTRES)
+    np.testing.assert_allclose(ctrl.centres("theta"), FIM_CENTRES)
+    assert np.all(ctrl.centres("psi") == 0.0) and np.all(ctrl.centres("theta1") == 0.0)

@@ -102,7 +102,8 @@ FP_GE_MAX = 8
 FP_GC_MAX = 9
 FP_BOUND = 10
 FP_C0 = 11  # prior of every rule's centre (fraction of g_u): the value before learning
-FP_STRIDE = 12
+FP_PRIOR = 12  # slope k of the PD prior: centre_ij += k clip(E_i + C_j, -1, 1)
+FP_STRIDE = 13
 # global cparams
 FG_METHOD = 0
 FG_DT = 1
@@ -155,12 +156,16 @@ class FMRLCLoop(BaseModel):
     g_e_max: float = Field(gt=0, description="cap of the auto-tuned g_e (never above the "
                            "rated-payload ceiling when FMRLCGains.bounded is true)")
     g_c_max: float = Field(gt=0, description="cap of the auto-tuned g_c (idem)")
+    prior: float = Field(0.0, ge=0, le=1, description="slope k of the rule base before "
+                         "learning, as a fraction of g_u: centre_ij = k clip(E_i + C_j, -1, "
+                         "1) (0: the thesis's empty rule base)")
 
 
 def _loop(g_e: float, g_c: float, g_u: float | None, g_ye: float, g_yc: float, g_p: float,
-          tau: float, T_a: float, ge_max: float, gc_max: float) -> FMRLCLoop:
+          tau: float, T_a: float, ge_max: float, gc_max: float,
+          prior: float = 0.0) -> FMRLCLoop:
     return FMRLCLoop(g_e=g_e, g_c=g_c, g_u=g_u, g_ye=g_ye, g_yc=g_yc, g_p=g_p, tau=tau,
-                     T_a=T_a, g_e_max=ge_max, g_c_max=gc_max)
+                     T_a=T_a, g_e_max=ge_max, g_c_max=gc_max, prior=prior)
 
 
 #: Table "FMRLC Parameters" of the thesis, per loop (caps not given there: 10x initial).
@@ -182,8 +187,10 @@ THESIS_FMRLC_LOOPS: dict[str, FMRLCLoop] = {
 #: The joint caps 40 / 1 sit above the rated-payload ceilings, which then apply.
 PROJECT_FMRLC_LOOPS: dict[str, FMRLCLoop] = {
     "z": _loop(0.2, 0.1, None, 0.02908, 0.02908, 1.127, 0.03, 0.1, 2.0, 1.0),
-    "phi": _loop(4.945, 1.925, None, 17.52, 5.396, 0.03895, 0.01, 0.05, 4.945, 1.925),
-    "theta": _loop(4.945, 1.925, None, 17.52, 5.396, 0.03895, 0.01, 0.05, 4.945, 1.925),
+    "phi": _loop(4.945, 1.925, None, 17.52, 5.396, 0.03895, 0.01, 0.05, 4.945, 1.925,
+                 prior=1.0),
+    "theta": _loop(4.945, 1.925, None, 17.52, 5.396, 0.03895, 0.01, 0.05, 4.945, 1.925,
+                   prior=1.0),
     "psi": _loop(1 / 3, 1 / 30, None, 1 / 0.1, 1 / 0.1, 0.00114, 0.01, 0.05, 10 / 3, 1 / 3),
     "theta1": _loop(11.92, 0.2916, None, 20.0, 4.0, 0.05217, 0.1, 0.1, 40.0, 1.0),
     "theta2": _loop(11.92, 0.2916, None, 20.0, 4.0, 0.05217, 0.1, 0.1, 40.0, 1.0),
@@ -265,6 +272,7 @@ class FMRLCGains(BaseModel):
             c[b + FP_TAU], c[b + FP_TA] = lp.tau, lp.T_a
             c[b + FP_GE_MAX], c[b + FP_GC_MAX] = ge_max, gc_max
             c[b + FP_BOUND] = bound
+            c[b + FP_PRIOR] = lp.prior
             if name == "z" and self.hover_prior:
                 c[b + FP_C0] = min(bound, params.total_mass * params.environment.g / g_u)
         c[FG_DFLC:FG_DFLC + DF_NPARAM] = self.xy.to_array(dt, params)
@@ -289,7 +297,14 @@ def _adaptive_loop(cp, cs, loop, r, r_dot, y, y_dot, learn, method, act_i, act_j
         cs[s + FL_BLK_E] = 0.0
         cs[s + FL_BLK_C] = 0.0
         cs[s + FL_BLK_T] = 0.0
-        cs[s + FL_CENTRES:s + FL_CENTRES + NC] = cp[b + FP_C0]
+        k_pd = cp[b + FP_PRIOR]
+        bnd = cp[b + FP_BOUND]
+        for i in range(FMRLC_N_SETS):
+            for j in range(FMRLC_N_SETS):
+                ec = FIM_CENTRES[i, j]  # clip(E_i + C_j, -1, 1), the inverse model's table
+                v = cp[b + FP_C0] + k_pd * ec
+                cs[s + FL_CENTRES + i * FMRLC_N_SETS + j] = -bnd if v < -bnd else (
+                    bnd if v > bnd else v)
     # reference model, exact discretisation of 1 / (tau s + 1)
     a = 1.0 - math.exp(-dt / cp[b + FP_TAU])
     cs[s + FL_YM] += a * (r - cs[s + FL_YM])
