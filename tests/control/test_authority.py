@@ -28,6 +28,7 @@ from quadmanip.control.fmrlc import (
     FP_STRIDE,
     THESIS_FMRLC_LOOPS,
 )
+from quadmanip.control.fuzzy import COG, MAX_ACTIVE, WORK_SIZE, dflc_kernel
 from quadmanip.params import thesis
 
 
@@ -119,9 +120,14 @@ def test_dflc_pairs_take_the_universe_triples_keep_theirs(params):
     c = DFLCGains().to_array(1.8e-3, params)
     c3 = DFLCGains(phi=(1.0, 1.0, 9.0)).to_array(1.8e-3, params)
     au = actuator_authority(params)
-    assert c[16 + 3] == pytest.approx(au.roll_torque)  # DF_KU + L_PHI
+    act = (np.empty(MAX_ACTIVE, dtype=np.int64), np.empty(MAX_ACTIVE, dtype=np.int64),
+           np.empty(MAX_ACTIVE), np.empty(WORK_SIZE))
+    # a saturated loop asks for exactly its actuator's bound (the surface peaks at 2/3)
+    peak = dflc_kernel(1.0, 3.0, COG, *act)
+    assert c[16 + 3] * peak == pytest.approx(au.roll_torque)  # DF_KU + L_PHI
+    assert c[16 + 6] * peak == pytest.approx(au.joint1_torque)  # L_TH1
     assert c3[16 + 3] == 9.0
-    assert dflc_output_universe(params, "z", off) == pytest.approx(au.thrust_max - off)
+    assert dflc_output_universe(params, "z", off) * peak == pytest.approx(au.thrust_max - off)
     w = (params.total_mass + au.rated_payload) * params.environment.g
     assert math.cos(dflc_output_universe(params, "x", off)) * au.thrust_max == pytest.approx(w)
 

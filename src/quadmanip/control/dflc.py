@@ -90,19 +90,32 @@ def apply_gain_set(data: Any, sets: Mapping[str, Mapping[str, object]]) -> Any:
     return {**sets[name], **{k: v for k, v in data.items() if k != "set"}}
 
 
-def dflc_output_universe(params: SystemParams, loop: str, offset: float) -> float:
+def surface_max(method: int = COG) -> float:
+    """The largest output of the 3x3 surface ``F`` (``F(1, 3)``: 2/3 with COG, the
+    centroid of the outer set alone)."""
+    act_i = np.empty(MAX_ACTIVE, dtype=np.int64)
+    act_j = np.empty(MAX_ACTIVE, dtype=np.int64)
+    return float(dflc_kernel(1.0, 3.0, method, act_i, act_j, np.empty(MAX_ACTIVE),
+                             np.empty(WORK_SIZE)))
+
+
+def dflc_output_universe(params: SystemParams, loop: str, offset: float,
+                         method: int = COG) -> float:
     """Half-width ``K_u`` of DFLC loop ``loop``'s output universe (``docs/fuzzy.md``):
     for x, y (they give an attitude) the largest tilt at which the thrust ceiling still
     carries the vehicle with the rated payload, ``acos((m + m_r) g / (4 F_max))`` (the
-    attitude is then clipped to ``tilt_max``); the thrust above the offset up to the
-    ceiling for z (``4 F_max - offset``); the actuator authority otherwise."""
+    attitude is then clipped to ``tilt_max``, which ``K_u`` times the surface's maximum
+    already exceeds); for the loops that drive an actuator, the bound divided by the
+    surface's maximum (:func:`surface_max`, 2/3 with COG), so that a saturated loop asks
+    for exactly the bound: the thrust above the offset up to the ceiling for z
+    (``4 F_max - offset``), the actuator authority otherwise."""
     au = actuator_authority(params)
     if loop in ("x", "y"):
         w = (params.total_mass + au.rated_payload) * params.environment.g
         return math.acos(min(1.0, w / au.thrust_max)) if w < au.thrust_max else 1e-6
     if loop == "z":
-        return max(au.thrust_max - offset, 1e-6)
-    return au.output_universe(loop)
+        return max(au.thrust_max - offset, 1e-6) / surface_max(method)
+    return au.output_universe(loop) / surface_max(method)
 
 
 class DFLCGains(BaseModel):
@@ -149,12 +162,12 @@ class DFLCGains(BaseModel):
         c = np.zeros(DF_NPARAM)
         c[DF_OFFSET] = (self.offset if self.offset is not None
                         else params.total_mass * params.environment.g)
+        c[DF_METHOD] = COG if self.method == "cog" else COA
         for i, loop in enumerate(_LOOPS):
             g = getattr(self, loop)
             c[DF_KE + i], c[DF_KC + i] = g[0], g[1]
             c[DF_KU + i] = g[2] if len(g) == 3 else dflc_output_universe(
-                params, loop, c[DF_OFFSET])
-        c[DF_METHOD] = COG if self.method == "cog" else COA
+                params, loop, c[DF_OFFSET], int(c[DF_METHOD]))
         c[DF_DT], c[DF_TAU_DIFF], c[DF_TILT_MAX] = dt, self.tau_diff, self.tilt_max
         return c
 
