@@ -108,3 +108,20 @@ def test_completed_run_reports_output_bounds():
     ob = r.summary()["output_bound_s"]
     assert all(v["time_s"] >= v["longest_s"] >= 0.0 for v in ob.values())
     pytest.importorskip("numpy")
+
+
+def test_guard_stops_the_loop_and_changes_nothing():
+    """run() checks the envelope between chunks and stops once lost; the result is bit
+    for bit the one of flying the whole mission and judging afterwards."""
+    from quadmanip.sim.engine import Engine
+
+    guarded = Engine(_tight())
+    r1 = guarded.run()
+    whole = Engine(_tight())
+    whole.advance()  # no guard: flown to the end
+    r2 = whole.result()
+    assert guarded.lost_stop and guarded.done and guarded.k < guarded.n_samples
+    assert not whole.lost_stop and whole.k == whole.n_samples
+    assert r1.status == r2.status == "lost" and r1.message == r2.message
+    np.testing.assert_array_equal(r1.log, r2.log)
+    assert r1.summary()["output_bound_s"] == r2.summary()["output_bound_s"]

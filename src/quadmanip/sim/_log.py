@@ -57,7 +57,7 @@ from ..state import IPHI, IPSI, ITH1, ITH2, ITHETA, IX, IY, IZ, NQ, NU, NV, NX
 from ._sensing import N_SENSORS, S_ACCEL, ST_COUNT
 from .columns import COL, EST_NAMES, N_LOG, SENSOR_COUNT_NAMES
 
-__all__ = ["FULL", "STORED", "assemble", "ee_columns", "log_sample"]
+__all__ = ["FULL", "STORED", "assemble", "ee_columns", "ee_position_error", "log_sample"]
 
 #: Number of vehicle entries of ``q`` (and of ``v``) the controller's view logs.
 N_EST = len(EST_NAMES) // 2
@@ -158,6 +158,30 @@ def ee_columns(p, q, q_level, ee, ee_d, pos_err, rot_err):
         rot_err[k] = rotation_angle(T[:3, :3], Td[:3, :3])
 
 
+def _ee_from_full(full: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, ...]:
+    """``(ee, ee_d, pos_err, rot_err)`` of the rows of ``full``: the end effector, the
+    desired one (the planned, level configuration, as inverse kinematics) and the
+    errors between them."""
+    n = full.shape[0]
+    ref = full[:, F_REF_POS:F_REF_POS + NRV]
+    q_level = np.zeros((n, NQ))
+    for i, j in ((IX, RV_X), (IY, RV_Y), (IZ, RV_Z), (IPSI, RV_PSI), (ITH1, RV_TH1),
+                 (ITH2, RV_TH2)):
+        q_level[:, i] = ref[:, j]
+    ee = np.empty((n, 6))
+    ee_d = np.empty((n, 6))
+    pe = np.empty(n)
+    re = np.empty(n)
+    ee_columns(p, np.ascontiguousarray(full[:, F_X:F_X + NQ]), q_level, ee, ee_d, pe, re)
+    return ee, ee_d, pe, re
+
+
+def ee_position_error(full: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """The end-effector position error of the rows of ``full`` (the ``ee_pos_err``
+    column, bit for bit): what the envelope guard checks chunk by chunk."""
+    return _ee_from_full(full, p)[2]
+
+
 def _full_table(full: np.ndarray, Tc: float, p: np.ndarray, has_arm: bool) -> np.ndarray:
     """The full-rate columns of LOG_COLUMNS that derive from ``full`` (others NaN)."""
     n = full.shape[0]
@@ -180,16 +204,7 @@ def _full_table(full: np.ndarray, Tc: float, p: np.ndarray, has_arm: bool) -> np
             out[:, qd + i] = ref[:, j]
         out[:, qd + IPHI] = full[:, F_PHI_D]
         out[:, qd + ITHETA] = full[:, F_THETA_D]
-        # desired end effector: the planned (level) configuration, as inverse kinematics
-        q_level = np.zeros((n, NQ))
-        for i, j in ((IX, RV_X), (IY, RV_Y), (IZ, RV_Z), (IPSI, RV_PSI), (ITH1, RV_TH1),
-                     (ITH2, RV_TH2)):
-            q_level[:, i] = ref[:, j]
-        ee = np.empty((n, 6))
-        ee_d = np.empty((n, 6))
-        pe = np.empty(n)
-        re = np.empty(n)
-        ee_columns(p, np.ascontiguousarray(x[:, :NQ]), q_level, ee, ee_d, pe, re)
+        ee, ee_d, pe, re = _ee_from_full(full, p)
         e0, e1 = COL["x_ee"], COL["x_ee_d"]
         out[:, e0:e0 + 6] = ee
         out[:, e1:e1 + 6] = ee_d

@@ -42,7 +42,7 @@ from ..signals import (
 from ..state import IPHI, ITHETA, IZ, NX, UT
 from ..trajectory import PiecewiseQuintic, PoseTarget, mission_plan
 from . import _loop
-from ._log import F_SIZE, S_SIZE, assemble
+from ._log import F_SIZE, S_SIZE, assemble, ee_position_error
 from .columns import COL
 from .envelope import Envelope, lost_radius
 from .plants import PLANT_KINDS, plant_constants, plant_id
@@ -219,6 +219,12 @@ class Engine:
         self.status = STATUS_OK
         self._k_end = -1
         self._var = -1
+        # the in-loop envelope guard of run() (missions only; the rigs have no EE)
+        self._envelope = (Envelope(lost_radius(sc.sim.lost_radius, sc.estimator),
+                                   sc.sim.lost_time, Tc, params)
+                          if self._has_arm and not sc.is_rig else None)
+        self._env_k = 0  # samples checked by the guard so far
+        self.lost_stop = False
 
     @property
     def t(self) -> float:
@@ -228,27 +234,39 @@ class Engine:
     @property
     def done(self) -> bool:
         """True when the scenario's end is reached or the loop stopped."""
-        return self.k >= self.n_samples or self.status != STATUS_OK
+        return self.k >= self.n_samples or self.status != STATUS_OK or self.lost_stop
 
     def advance(self, n: int | None = None, *, chunk: int | None = None,
-                progress: Callable[[float], None] | None = None) -> int:
+                progress: Callable[[float], None] | None = None,
+                stop_when_lost: bool = False) -> int:
         """Run ``n`` control samples (default: to the end) in chunks of ``chunk``
-        samples (default ~1 simulated second); returns the status."""
+        samples (default ~1 simulated second); returns the status.  With
+        ``stop_when_lost`` the envelope (:mod:`quadmanip.sim.envelope`) is checked after
+        every chunk and the run stops at the end of the chunk in which the vehicle is
+        lost (:attr:`lost_stop` true; the result is the same as flying on)."""
         stop = self.n_samples if n is None else min(self.n_samples, self.k + int(n))
         chunk = chunk if chunk is not None else max(1, int(round(1.0 / self.Tc)))
         pk, rk, ck = self._kinds
         bundles = (self._clock, self._plant, self._events, self._sense, self._reference,
                    self._ctrl, self._alloc, self._guard, self.mem, self._log)
         run = specialised(_loop.run_chunk, self._kinds, self.k, self.k, *bundles)
-        while self.k < stop and self.status == STATUS_OK:
-            k1 = min(stop, self.k + chunk)
-            status, k_end, var = run(pk, rk, ck, self.k, k1, *bundles)
+        env = self._envelope if stop_when_lost else None
+        while self.k < stop and self.status == STATUS_OK and not self.lost_stop:
+            k0 = self.k
+            k1 = min(stop, k0 + chunk)
+            status, k_end, var = run(pk, rk, ck, k0, k1, *bundles)
             self.status, self._k_end, self._var = status, k_end, var
             if progress is not None:
                 progress(min(1.0, k1 / self.n_samples))
             if status != STATUS_OK:
                 break
             self.k = k1
+            if env is not None:
+                # the EE error of the samples not yet checked, as the log computes it
+                k_env = self._env_k
+                err = ee_position_error(self._full[k_env:k1], self._p_true)
+                self._env_k = k1
+                self.lost_stop = env.first_exit(err, k_env) is not None
         return self.status
 
     def step(self, command: np.ndarray | None = None) -> int:
@@ -264,8 +282,8 @@ class Engine:
         return self.advance(1)
 
     def run(self, progress: Callable[[float], None] | None = None) -> SimResult:
-        """Run to the end and return the result."""
-        self.advance(progress=progress)
+        """Run to the end, or until the vehicle is lost, and return the result."""
+        self.advance(progress=progress, stop_when_lost=True)
         return self.result()
 
     def result(self) -> SimResult:

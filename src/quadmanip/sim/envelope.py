@@ -4,13 +4,16 @@ A run ends as ``status = "lost"`` (exit code 3, like divergence) when the end-ef
 position error (the logged ``ee_pos_err``, at every control sample) stays above
 ``sim.lost_radius`` (default 1 m on the true state, 5 m with ``estimator = "dcm"``:
 the GPS-grade horizontal estimate alone is 0.7-1 m RMS) for ``sim.lost_time`` seconds
-(default 2 s).  The check runs after the loop (:meth:`Engine.result
-<quadmanip.sim.engine.Engine.result>`) over the full-rate end-effector error, which
-the engine computes from the raw signals once the loop has run; it costs nothing in
-the compiled loop, and the result is cut at the verdict's sample (a lost run is flown
-to its end or its divergence first).  :meth:`Envelope.update` takes rows chunk by
-chunk, so the same check can stop a run early once the EE error is computed per
-chunk.
+(default 2 s).  The verdict comes from one check after the loop (:meth:`Engine.result
+<quadmanip.sim.engine.Engine.result>`) over the full-rate end-effector error, and the
+result is cut at the verdict's sample.  A whole run (:meth:`Engine.run`, hence
+``simulate``) also guards with it between chunks of the loop
+(:meth:`Envelope.first_exit` on the chunk's EE error, ``_log.ee_position_error``,
+computed as the log computes it): once lost, the loop stops at the chunk's end instead
+of flying the rest of the mission, and the post-loop check then finds the same verdict
+on the same samples, so the result is bit for bit the one the whole flight gave.
+Stepping an engine by hand (``advance(n)``, ``step``: the gym environment, the plant
+behind the virtual devices) is not stopped; their results still end ``lost``.
 
 The cause names the loops whose command sat at its actuator's bound during the lost
 window (:func:`quadmanip.control.authority.output_bound_times`) — the usual story of a
@@ -80,7 +83,13 @@ class Envelope:
     def update(self, log: np.ndarray, k0: int, k1: int) -> LostVerdict | None:
         """Check rows ``k0 .. k1 - 1``; the verdict at the first sample that completes a
         stay outside of ``hold_time``, else None."""
-        err = log[k0:k1, COL["ee_pos_err"]]
+        hit = self.first_exit(log[k0:k1, COL["ee_pos_err"]], k0)
+        return None if hit is None else self._verdict(log, *hit)
+
+    def first_exit(self, err: np.ndarray, k0: int) -> tuple[int, int] | None:
+        """Check the errors ``err`` of samples ``k0 ..``; ``(since, k)`` of the first stay
+        outside of ``hold_time`` (its first sample and the one that completes it), else
+        None.  Keeps the streak across calls."""
         out = ~(err <= self.radius)  # NaN counts as outside
         # runs [a, b) of samples outside, chunk-relative
         edges = np.flatnonzero(np.diff(np.concatenate(([0], out.astype(np.int8), [0]))))
@@ -89,7 +98,7 @@ class Envelope:
         for a, b in zip(starts, ends, strict=True):
             s = carried if (a == 0 and carried >= 0) else k0 + int(a)
             if k0 + int(b) - s >= self.n_hold:
-                return self._verdict(log, s, s + self.n_hold - 1)
+                return s, s + self.n_hold - 1
         if out.size and out[-1]:
             a = int(starts[-1])
             self._streak_start = carried if (a == 0 and carried >= 0) else k0 + a
