@@ -122,12 +122,12 @@ class DFLCGains(BaseModel):
     """Scaling gains ``(K_e, K_c[, K_u])`` of each loop and the thrust offset.
 
     Defaults: pairs ``(K_e, K_c)``, so that every output universe ``K_u`` follows from
-    the actuator authority (:func:`dflc_output_universe`).  The input gains are the
-    previous thesis-mission tuning rescaled by ``sqrt(K_u,old / K_u,new)`` (the same
-    response to small errors: the surface is quadratic there) with joint 1's ``K_c``
-    raised fourfold (issue 11: the arm rang into servo saturation with theta2 near its
-    limit); ``quadmanip tune --controller dflc`` found nothing better in the trials it
-    ran (``docs/results.md``, "Tuned gains").  :data:`THESIS_DFLC_GAINS` holds the
+    the actuator authority (:func:`dflc_output_universe`).  The input gains are the best
+    trial of ``quadmanip tune --controller dflc --missions 20 --held-out 20 --seed 0
+    --trials 30`` (training missions 0/0-19, held-out 0/20-39; rounded to 4 significant
+    digits), started from the previous thesis-mission tuning rescaled by ``sqrt(K_u,old
+    / K_u,new)`` with joint 1's ``K_c`` raised fourfold (``docs/results.md``, "Tuned
+    gains"; yaw kept: its factor is not searched).  :data:`THESIS_DFLC_GAINS` holds the
     thesis's Table "DFLC parameters" (``DFLCGains(set="thesis")``).  Near the origin the
     3x3 min-max COG surface is quadratic (``F(e, 0) ~ e^2 / 2``), so the input gains map
     typical errors well into the universe.
@@ -135,16 +135,16 @@ class DFLCGains(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
-    x: Triple = Field((10.0, 10.0), description="K_e [1/m], K_c [s/m][, K_u [rad]]")
-    y: Triple = Field((10.0, 10.0), description="K_e [1/m], K_c [s/m][, K_u [rad]]")
-    z: Triple = Field((15.8, 2.37), description="K_e [1/m], K_c [s/m][, K_u [N]]")
-    phi: Triple = Field((45.5, 13.6), description="K_e [1/rad], K_c [s/rad][, K_u [N m]]")
-    theta: Triple = Field((45.5, 13.6),
+    x: Triple = Field((14.35, 25.06), description="K_e [1/m], K_c [s/m][, K_u [rad]]")
+    y: Triple = Field((14.35, 25.06), description="K_e [1/m], K_c [s/m][, K_u [rad]]")
+    z: Triple = Field((14.43, 4.976), description="K_e [1/m], K_c [s/m][, K_u [N]]")
+    phi: Triple = Field((18.07, 31.35), description="K_e [1/rad], K_c [s/rad][, K_u [N m]]")
+    theta: Triple = Field((18.07, 31.35),
                           description="K_e [1/rad], K_c [s/rad][, K_u [N m]]")
     psi: Triple = Field((3.18, 0.795), description="K_e [1/rad], K_c [s/rad][, K_u [N m]]")
-    theta1: Triple = Field((14.25, 0.356),
+    theta1: Triple = Field((27.69, 0.5445),
                            description="K_e [1/rad], K_c [s/rad][, K_u [N m]]")
-    theta2: Triple = Field((38.7, 2.32),
+    theta2: Triple = Field((86.83, 3.674),
                            description="K_e [1/rad], K_c [s/rad][, K_u [N m]]")
     offset: float | None = Field(None, ge=0, description="thrust offset [N]; None: the nominal "
                                  "weight (m + m0 + m1 + m2) g of the controller's model")
