@@ -8,8 +8,11 @@ adaptive loop, for output ``y`` and reference ``r``:
 
 1. **fuzzy controller**: ``u = g_u F(g_e e, g_c c)``, ``e = r - y``, ``c = r_dot -
    y_dot``; 11 triangular sets per input on [-1, 1]; 11x11 rules whose output sets
-   are symmetric triangles of base 0.4 centred at ``b_ij``, learned from zero (no
-   thrust offset: the learned centres carry the weight);
+   are symmetric triangles of base 0.4 centred at ``b_ij``, learned from a prior (no
+   thrust offset: the learned centres carry the weight); the thesis starts every
+   centre at 0, the project's defaults start Z's at the nominal hover thrust and
+   phi/theta's at the fuzzy inverse model's table (``docs/fuzzy.md``: never-learned
+   rules at 0 lost held-out missions);
 2. **reference model** ``y_m / r = 1 / (tau s + 1)`` (Eq. ref_model), discretised
    exactly at the sample period; ``y_e = y_m - y`` (Eq. ref_error) and its rate
    ``y_c = dy_m/dt - y_dot = (r - y_m) / tau - y_dot`` from the model's own
