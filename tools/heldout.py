@@ -50,6 +50,9 @@ def summarise(scores: list[MissionScore]) -> dict[str, Any]:
     wp = np.array([s.worst_pos if math.isfinite(s.worst_pos) else math.inf for s in scores])
     wr = np.array([s.worst_rot if math.isfinite(s.worst_rot) else math.inf for s in scores])
     ok = np.array([not s.failed for s in scores])
+    with np.errstate(invalid="ignore"):  # percentiles between two inf (lost) entries
+        p_pos = [float(np.median(wp)), float(np.percentile(wp, 95)), float(wp.max())]
+        p_rot = [float(np.median(wr)), float(np.percentile(wr, 95)), float(wr.max())]
     return {
         "missions": len(scores),
         "completed": int(sum(s.status == "completed" for s in scores)),
@@ -57,8 +60,8 @@ def summarise(scores: list[MissionScore]) -> dict[str, Any]:
         "lost": int(sum(s.lost for s in scores)),
         "diverged": int(sum(s.status == "diverged" for s in scores)),
         "within_pct": float(100.0 * np.mean(ok & (wp <= POS_TOL_M) & (wr <= ROT_TOL_RAD))),
-        "pos_m": [float(np.median(wp)), float(np.percentile(wp, 95)), float(wp.max())],
-        "rot_rad": [float(np.median(wr)), float(np.percentile(wr, 95)), float(wr.max())],
+        "pos_m": p_pos,
+        "rot_rad": p_rot,
     }
 
 
