@@ -90,31 +90,44 @@ def apply_gain_set(data: Any, sets: Mapping[str, Mapping[str, object]]) -> Any:
     return {**sets[name], **{k: v for k, v in data.items() if k != "set"}}
 
 
-def dflc_output_universe(params: SystemParams, loop: str, offset: float) -> float:
+def surface_max(method: int = COG) -> float:
+    """The largest output of the 3x3 surface ``F`` (``F(1, 3)``: 2/3 with COG, the
+    centroid of the outer set alone)."""
+    act_i = np.empty(MAX_ACTIVE, dtype=np.int64)
+    act_j = np.empty(MAX_ACTIVE, dtype=np.int64)
+    return float(dflc_kernel(1.0, 3.0, method, act_i, act_j, np.empty(MAX_ACTIVE),
+                             np.empty(WORK_SIZE)))
+
+
+def dflc_output_universe(params: SystemParams, loop: str, offset: float,
+                         method: int = COG) -> float:
     """Half-width ``K_u`` of DFLC loop ``loop``'s output universe (``docs/fuzzy.md``):
     for x, y (they give an attitude) the largest tilt at which the thrust ceiling still
     carries the vehicle with the rated payload, ``acos((m + m_r) g / (4 F_max))`` (the
-    attitude is then clipped to ``tilt_max``); the thrust above the offset up to the
-    ceiling for z (``4 F_max - offset``); the actuator authority otherwise."""
+    attitude is then clipped to ``tilt_max``, which ``K_u`` times the surface's maximum
+    already exceeds); for the loops that drive an actuator, the bound divided by the
+    surface's maximum (:func:`surface_max`, 2/3 with COG), so that a saturated loop asks
+    for exactly the bound: the thrust above the offset up to the ceiling for z
+    (``4 F_max - offset``), the actuator authority otherwise."""
     au = actuator_authority(params)
     if loop in ("x", "y"):
         w = (params.total_mass + au.rated_payload) * params.environment.g
         return math.acos(min(1.0, w / au.thrust_max)) if w < au.thrust_max else 1e-6
     if loop == "z":
-        return max(au.thrust_max - offset, 1e-6)
-    return au.output_universe(loop)
+        return max(au.thrust_max - offset, 1e-6) / surface_max(method)
+    return au.output_universe(loop) / surface_max(method)
 
 
 class DFLCGains(BaseModel):
     """Scaling gains ``(K_e, K_c[, K_u])`` of each loop and the thrust offset.
 
     Defaults: pairs ``(K_e, K_c)``, so that every output universe ``K_u`` follows from
-    the actuator authority (:func:`dflc_output_universe`).  The input gains are the
-    previous thesis-mission tuning rescaled by ``sqrt(K_u,old / K_u,new)`` (the same
-    response to small errors: the surface is quadratic there) with joint 1's ``K_c``
-    raised fourfold (issue 11: the arm rang into servo saturation with theta2 near its
-    limit); ``quadmanip tune --controller dflc`` found nothing better in the trials it
-    ran (``docs/results.md``, "Tuned gains").  :data:`THESIS_DFLC_GAINS` holds the
+    the actuator authority (:func:`dflc_output_universe`).  The input gains are the best
+    trial of ``quadmanip tune --controller dflc --missions 20 --held-out 20 --seed 0
+    --trials 30`` (training missions 0/0-19, held-out 0/20-39; rounded to 4 significant
+    digits), started from the previous thesis-mission tuning rescaled by ``sqrt(K_u,old
+    / K_u,new)`` with joint 1's ``K_c`` raised fourfold (``docs/results.md``, "Tuned
+    gains"; yaw kept: its factor is not searched).  :data:`THESIS_DFLC_GAINS` holds the
     thesis's Table "DFLC parameters" (``DFLCGains(set="thesis")``).  Near the origin the
     3x3 min-max COG surface is quadratic (``F(e, 0) ~ e^2 / 2``), so the input gains map
     typical errors well into the universe.
@@ -122,16 +135,16 @@ class DFLCGains(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
-    x: Triple = Field((10.0, 10.0), description="K_e [1/m], K_c [s/m][, K_u [rad]]")
-    y: Triple = Field((10.0, 10.0), description="K_e [1/m], K_c [s/m][, K_u [rad]]")
-    z: Triple = Field((15.8, 2.37), description="K_e [1/m], K_c [s/m][, K_u [N]]")
-    phi: Triple = Field((45.5, 13.6), description="K_e [1/rad], K_c [s/rad][, K_u [N m]]")
-    theta: Triple = Field((45.5, 13.6),
+    x: Triple = Field((14.35, 25.06), description="K_e [1/m], K_c [s/m][, K_u [rad]]")
+    y: Triple = Field((14.35, 25.06), description="K_e [1/m], K_c [s/m][, K_u [rad]]")
+    z: Triple = Field((14.43, 4.976), description="K_e [1/m], K_c [s/m][, K_u [N]]")
+    phi: Triple = Field((18.07, 31.35), description="K_e [1/rad], K_c [s/rad][, K_u [N m]]")
+    theta: Triple = Field((18.07, 31.35),
                           description="K_e [1/rad], K_c [s/rad][, K_u [N m]]")
     psi: Triple = Field((3.18, 0.795), description="K_e [1/rad], K_c [s/rad][, K_u [N m]]")
-    theta1: Triple = Field((14.25, 0.356),
+    theta1: Triple = Field((27.69, 0.5445),
                            description="K_e [1/rad], K_c [s/rad][, K_u [N m]]")
-    theta2: Triple = Field((38.7, 2.32),
+    theta2: Triple = Field((86.83, 3.674),
                            description="K_e [1/rad], K_c [s/rad][, K_u [N m]]")
     offset: float | None = Field(None, ge=0, description="thrust offset [N]; None: the nominal "
                                  "weight (m + m0 + m1 + m2) g of the controller's model")
@@ -149,12 +162,12 @@ class DFLCGains(BaseModel):
         c = np.zeros(DF_NPARAM)
         c[DF_OFFSET] = (self.offset if self.offset is not None
                         else params.total_mass * params.environment.g)
+        c[DF_METHOD] = COG if self.method == "cog" else COA
         for i, loop in enumerate(_LOOPS):
             g = getattr(self, loop)
             c[DF_KE + i], c[DF_KC + i] = g[0], g[1]
             c[DF_KU + i] = g[2] if len(g) == 3 else dflc_output_universe(
-                params, loop, c[DF_OFFSET])
-        c[DF_METHOD] = COG if self.method == "cog" else COA
+                params, loop, c[DF_OFFSET], int(c[DF_METHOD]))
         c[DF_DT], c[DF_TAU_DIFF], c[DF_TILT_MAX] = dt, self.tau_diff, self.tilt_max
         return c
 
