@@ -8,7 +8,8 @@
 The order of the stages within a sample is documented in
 :mod:`quadmanip.sim._loop`; :class:`Engine` (:mod:`quadmanip.sim.engine`) is its one
 Python driver, which also steps the loop one sample at a time with an external
-command (``docs/engine.md``).
+command (``docs/engine.md``); :func:`simulate_batch` flies many missions in one
+compiled call, vehicles across the cores (:mod:`quadmanip.sim.batch`).
 
 A diverging run stops with the time and the variable named in
 :attr:`SimResult.message` and keeps everything computed up to the last good sample.
@@ -23,6 +24,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from ..control import CompiledController
+from .batch import BatchRun, iter_batch, simulate_batch
 from .columns import CSV_COLUMNS, LOG_COLUMNS
 from .engine import Engine, prepare
 from .result import SimResult
@@ -37,6 +39,7 @@ from .sensing import Sensing
 
 __all__ = [
     "BUILTIN_SCENARIOS",
+    "BatchRun",
     "CSV_COLUMNS",
     "Engine",
     "LOG_COLUMNS",
@@ -45,9 +48,11 @@ __all__ = [
     "Sensing",
     "SimResult",
     "default_scenario",
+    "iter_batch",
     "load_scenario",
     "prepare",
     "simulate",
+    "simulate_batch",
 ]
 
 

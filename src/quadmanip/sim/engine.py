@@ -237,19 +237,29 @@ class Engine:
         stop = self.n_samples if n is None else min(self.n_samples, self.k + int(n))
         chunk = chunk if chunk is not None else max(1, int(round(1.0 / self.Tc)))
         pk, rk, ck = self._kinds
-        bundles = (self._clock, self._plant, self._events, self._sense, self._reference,
-                   self._ctrl, self._alloc, self._guard, self.mem, self._log)
+        bundles = self.bundles()
         run = specialised(_loop.run_chunk, self._kinds, self.k, self.k, *bundles)
         while self.k < stop and self.status == STATUS_OK:
             k1 = min(stop, self.k + chunk)
             status, k_end, var = run(pk, rk, ck, self.k, k1, *bundles)
-            self.status, self._k_end, self._var = status, k_end, var
+            self.finish(status, k_end, var, k1)
             if progress is not None:
                 progress(min(1.0, k1 / self.n_samples))
-            if status != STATUS_OK:
-                break
-            self.k = k1
         return self.status
+
+    def bundles(self) -> tuple[Any, ...]:
+        """The vehicle's bundles in :func:`~quadmanip.sim._loop.run_chunk`'s order
+        (clock, plant, events, sensing, reference, controller, alloc, guard, mem, log):
+        live arrays, which the loop mutates."""
+        return (self._clock, self._plant, self._events, self._sense, self._reference,
+                self._ctrl, self._alloc, self._guard, self.mem, self._log)
+
+    def finish(self, status: int, k_end: int, var: int, k1: int) -> None:
+        """Record what a call of the loop over the bundles up to sample ``k1`` returned
+        (:meth:`advance`, or a compiled batch over many engines)."""
+        self.status, self._k_end, self._var = status, k_end, var
+        if status == STATUS_OK:
+            self.k = k1
 
     def step(self, command: np.ndarray | None = None) -> int:
         """One control sample; with ``external=True`` under ``command`` (C_SIZE,: the
