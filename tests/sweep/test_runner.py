@@ -56,12 +56,13 @@ def test_rows_are_the_summaries_of_simulate(runs, reference):
     assert (reference["mission.index"] == np.arange(5)).all()
 
 
-@pytest.mark.parametrize("backend", ["pool", "dask"])
-def test_backends_give_identical_rows(backend, runs, reference, tmp_path):
-    """Two worker processes (pool; Dask LocalCluster) give the in-process rows exactly."""
+@pytest.mark.parametrize(("backend", "chunk"), [("inprocess", 5), ("pool", 1), ("dask", 1)])
+def test_backends_give_identical_rows(backend, chunk, runs, reference, tmp_path):
+    """Two threads of the in-process batch, two worker processes (pool; Dask
+    LocalCluster) give the rows of one thread exactly."""
     if backend == "dask":
         pytest.importorskip("distributed")
-    run_sweep(runs, tmp_path, backend=backend, workers=2, chunk_size=1)
+    run_sweep(runs, tmp_path, backend=backend, workers=2, chunk_size=chunk)
     df = pd.read_parquet(tmp_path / "runs.parquet")
     pd.testing.assert_frame_equal(_comparable(df), _comparable(reference), check_exact=True)
 

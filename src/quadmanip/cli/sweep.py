@@ -67,18 +67,21 @@ def sweep_cmd(
         help="estimator of every run: none (true state) or dcm")] = None,
     n: Annotated[int | None, typer.Option("--n", help="override [sweep] n (random samples)")
                  ] = None,
-    workers: Annotated[int, typer.Option(help="worker processes (pool or Dask LocalCluster)")
-                       ] = 1,
+    workers: Annotated[int, typer.Option(
+        help="threads of the in-process batch, or worker processes (pool, Dask "
+             "LocalCluster)")] = 1,
     backend: Annotated[str | None, typer.Option(
-        help="inprocess, pool or dask (default: dask with --scheduler, pool with "
-             "--workers > 1, else inprocess)")] = None,
+        help="inprocess, pool or dask (default: dask with --scheduler, else inprocess: "
+             "a compiled batch over --workers threads)")] = None,
     scheduler: Annotated[str | None, typer.Option(
         help="Dask scheduler address, e.g. tcp://host:8786")] = None,
     out: Annotated[Path | None, typer.Option(help="output folder (default runs/sweep-<name>/)")
                    ] = None,
     resume: Annotated[bool, typer.Option("--resume", help="continue the sweep in --out")
                       ] = False,
-    chunk_size: Annotated[int, typer.Option(help="runs per task")] = 4,
+    chunk_size: Annotated[int | None, typer.Option(
+        help="runs per task (default 16 per thread in-process, 4 per worker process)")
+    ] = None,
     timeseries: Annotated[int | None, typer.Option(
         help="also write DIR/timeseries/ (Parquet, a run column): every N-th logged "
              "sample of the timeseries.csv columns")] = None,
@@ -106,7 +109,7 @@ def sweep_cmd(
         raise InputError(f"--workers {workers}: must be >= 1")
     if scheduler is not None and backend not in (None, "dask"):
         raise InputError(f"--scheduler needs the dask backend (got --backend {backend})")
-    be = backend or ("dask" if scheduler else "pool" if workers > 1 else "inprocess")
+    be = backend or ("dask" if scheduler else "inprocess")
     if missions is not None:
         if n is not None:
             raise InputError("--n: only with a SCENARIO file (--missions gives the count)")
@@ -127,7 +130,8 @@ def sweep_cmd(
         name = _slug(spec.base.name) + (f"-{controller}" if controller else "")
         keys = spec.keys
     out_dir = out if out is not None else Path("runs") / f"sweep-{name}"
-    console.print(f"sweep: {len(runs)} runs on {be} ({workers} worker"
+    what = "thread" if be == "inprocess" else "worker"
+    console.print(f"sweep: {len(runs)} runs on {be} ({workers} {what}"
                   f"{'s' if workers > 1 else ''}) -> {escape(str(out_dir))}")
     bar = _Bar(name)
     try:

@@ -3,10 +3,10 @@
 A backend takes chunks of runs (``(run index, scenario as a dict)`` pairs) and yields
 ``(chunk id, rows)`` as chunks finish, in any order; the rows are the same whatever
 the backend and the number of workers (each run is a deterministic function of its
-scenario).  The compiled batch (``quadmanip.sim.simulate_batch``, issue 10 item 1,
-after the engine rework) drops in as one more entry of :data:`BACKENDS` whose chunk
-function flies a chunk's scenarios in one call and builds each row with
-:func:`quadmanip.sweep.runner.summary_row` (the same row layout).
+scenario).  Every backend flies a chunk's scenarios in one
+:func:`quadmanip.sim.simulate_batch` call (:func:`quadmanip.sweep.runner.run_rows`):
+in this process with ``workers`` numba threads (:attr:`Backend.threads`), in a pool or
+Dask worker process with one thread (the processes are the parallelism there).
 
 Dask: ``dask scheduler`` on one machine (port 8786), ``dask worker tcp://HOST:8786
 --nworkers K --nthreads 1`` on each machine with quadmanip installed, then
@@ -31,8 +31,9 @@ ChunkFn = Callable[[list[tuple[int, dict[str, Any]]]], list[dict[str, Any]]]
 
 @dataclass(frozen=True)
 class BackendOptions:
-    """``workers``: processes (pool, LocalCluster); ``scheduler``: a Dask scheduler
-    address (``tcp://host:8786``), None for a LocalCluster."""
+    """``workers``: numba threads of the in-process batch, or processes (pool,
+    LocalCluster); ``scheduler``: a Dask scheduler address (``tcp://host:8786``), None
+    for a LocalCluster."""
 
     workers: int = 1
     scheduler: str | None = None
@@ -42,6 +43,8 @@ class Backend(Protocol):
     """Runs chunks; yields ``(chunk id, rows)`` as they complete."""
 
     name: str
+    #: numba threads of each chunk's :func:`~quadmanip.sim.simulate_batch` call.
+    threads: int
 
     def map(self, fn: ChunkFn, chunks: Sequence[Chunk]) -> Iterator[tuple[int, list[dict]]]:
         """Run ``fn`` on every chunk's runs."""
@@ -53,12 +56,14 @@ class Backend(Protocol):
 
 
 class InProcess:
-    """Runs the chunks one after the other in this process."""
+    """Runs the chunks one after the other in this process, each a compiled batch over
+    ``workers`` numba threads."""
 
     name = "inprocess"
 
     def __init__(self, opts: BackendOptions) -> None:
         self.opts = opts
+        self.threads = opts.workers
 
     def map(self, fn: ChunkFn, chunks: Sequence[Chunk]) -> Iterator[tuple[int, list[dict]]]:
         for cid, runs in chunks:
@@ -72,6 +77,7 @@ class ProcessPool:
     """A local pool of ``workers`` processes (spawned: no forked numba or thread state)."""
 
     name = "pool"
+    threads = 1
 
     def __init__(self, opts: BackendOptions) -> None:
         import multiprocessing as mp
@@ -96,6 +102,7 @@ class DaskBackend:
     ``workers`` single-threaded worker processes."""
 
     name = "dask"
+    threads = 1
 
     def __init__(self, opts: BackendOptions) -> None:
         try:

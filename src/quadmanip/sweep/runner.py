@@ -39,8 +39,8 @@ from ..errors import InputError
 from .backends import BackendOptions, Chunk, make_backend
 from .spec import Run, runs_digest
 
-__all__ = ["MACHINE_DEPENDENT", "SweepOutcome", "collect", "flatten", "run_rows", "run_sweep",
-           "summary_row"]
+__all__ = ["MACHINE_DEPENDENT", "SweepOutcome", "collect", "default_chunk_size", "flatten",
+           "run_rows", "run_sweep", "summary_row"]
 
 #: Summary figures that depend on the machine, not on the run.
 MACHINE_DEPENDENT: tuple[str, ...] = ("wall_time_s", "realtime_factor")
@@ -81,35 +81,54 @@ def summary_row(index: int, summary: Mapping[str, Any], step: float) -> dict[str
     return row
 
 
+def default_chunk_size(backend: str, workers: int) -> int:
+    """Runs per chunk: 16 per thread in this process (a chunk is one compiled batch:
+    enough vehicles that the threads balance missions of different lengths and the
+    waves overlap, ``quadmanip.sim.batch``), 4 per task of a pool or Dask worker."""
+    return 16 * max(1, workers) if backend == "inprocess" else 4
+
+
 #: Key of a row that carries its decimated time series from a worker to the parent.
 _SERIES = "_series"
 
 
-def _row(index: int, sc_data: dict[str, Any], every: int = 0) -> dict[str, Any]:
-    from ..sim import simulate
-    from ..sim.columns import CSV_COLUMNS
+def run_rows(runs: list[tuple[int, dict[str, Any]]], timeseries_every: int = 0,
+             threads: int = 1) -> list[dict[str, Any]]:
+    """The rows of a chunk of runs ``(index, scenario.model_dump())`` (the function the
+    backends ship to their workers), flown in one :func:`quadmanip.sim.simulate_batch`
+    call over ``threads`` numba threads; with ``timeseries_every = n > 0`` each row also
+    carries every n-th logged sample of the timeseries.csv columns.  A run that cannot
+    be built is a row with status ``error``."""
+    from ..sim.batch import simulate_batch
+    from ..sim.columns import COL, CSV_COLUMNS
     from ..sim.scenario import Scenario
 
-    try:
-        sc = Scenario.model_validate(sc_data)
-        res = simulate(sc)
-        s = res.summary()
-    except Exception as exc:  # noqa: BLE001 - a run's failure is recorded, the sweep goes on
-        return {"run": index, "status": "error",
-                "message": " ".join(f"{type(exc).__name__}: {exc}".split())}
-    row = summary_row(index, s, sc.sim.step)
-    if every:
-        # the columns of timeseries.csv (export-log --format parquet), every n-th row
-        row[_SERIES] = {c: np.ascontiguousarray(res[c][::every]) for c in CSV_COLUMNS}
-    return row
+    rows: dict[int, dict[str, Any]] = {}
+    todo: list[tuple[int, Scenario]] = []
+    for index, sc_data in runs:
+        try:
+            todo.append((index, Scenario.model_validate(sc_data)))
+        except Exception as exc:  # noqa: BLE001 - a run's failure is recorded
+            rows[index] = _error_row(index, exc)
+    if todo:
+        batch = simulate_batch([sc for _, sc in todo], threads=threads,
+                               keep_log=bool(timeseries_every), errors="record")
+        for (index, sc), b in zip(todo, batch, strict=True):
+            if b.status == "error":
+                rows[index] = {"run": index, "status": "error", "message": b.message}
+                continue
+            row = summary_row(index, b.summary, sc.sim.step)
+            if timeseries_every and b.log is not None:
+                # the columns of timeseries.csv (export-log --format parquet), every n-th row
+                row[_SERIES] = {c: np.ascontiguousarray(b.log[::timeseries_every, COL[c]])
+                                for c in CSV_COLUMNS}
+            rows[index] = row
+    return [rows[i] for i, _ in runs]
 
 
-def run_rows(runs: list[tuple[int, dict[str, Any]]], timeseries_every: int = 0
-             ) -> list[dict[str, Any]]:
-    """The rows of a chunk of runs ``(index, scenario.model_dump())`` (the function the
-    backends ship to their workers); with ``timeseries_every = n > 0`` each row also
-    carries every n-th logged sample of the timeseries.csv columns."""
-    return [_row(i, d, timeseries_every) for i, d in runs]
+def _error_row(index: int, exc: Exception) -> dict[str, Any]:
+    return {"run": index, "status": "error",
+            "message": " ".join(f"{type(exc).__name__}: {exc}".split())}
 
 
 def _write_series(rows: list[dict[str, Any]], path: Path, origin: str, every: int) -> None:
@@ -156,7 +175,7 @@ def _frame(rows: list[dict[str, Any]]) -> Any:
 
 
 def run_sweep(runs: Sequence[Run], out_dir: str | Path, *, backend: str = "inprocess",
-              workers: int = 1, scheduler: str | None = None, chunk_size: int = 4,
+              workers: int = 1, scheduler: str | None = None, chunk_size: int | None = None,
               resume: bool = False, origin: str = "", timeseries_every: int = 0,
               progress: Callable[[int, int, int, float], None] | None = None,
               ) -> SweepOutcome:
@@ -170,7 +189,11 @@ def run_sweep(runs: Sequence[Run], out_dir: str | Path, *, backend: str = "inpro
     out_dir : path
     backend : {"inprocess", "pool", "dask"}
     workers : int
-        Processes of the pool or of the Dask LocalCluster.
+        numba threads of the in-process batch, or processes of the pool or of the
+        Dask LocalCluster.
+    chunk_size : int, optional
+        Runs per chunk (the unit of work, progress and resume); default
+        :func:`default_chunk_size`.
     scheduler : str, optional
         A Dask scheduler address (backend "dask").
     resume : bool
@@ -193,6 +216,8 @@ def run_sweep(runs: Sequence[Run], out_dir: str | Path, *, backend: str = "inpro
 
     if not runs:
         raise InputError("sweep: no runs")
+    if chunk_size is None:
+        chunk_size = default_chunk_size(backend, workers)
     if isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1:
         raise InputError(f"--chunk-size {chunk_size!r}: must be an integer >= 1")
     if (isinstance(timeseries_every, bool) or not isinstance(timeseries_every, int)
@@ -232,7 +257,7 @@ def run_sweep(runs: Sequence[Run], out_dir: str | Path, *, backend: str = "inpro
     series_dir = out / "timeseries"
     if timeseries_every:
         series_dir.mkdir(exist_ok=True)
-    fn = partial(run_rows, timeseries_every=timeseries_every) if timeseries_every else run_rows
+    fn = partial(run_rows, timeseries_every=timeseries_every, threads=be.threads)
     write_json(mpath, manifest)
     by_index = {r.index: r for r in runs}
     n_done = sum(len(c[1]) for c in chunks if c[0] in done)
