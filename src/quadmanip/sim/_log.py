@@ -132,7 +132,7 @@ def log_sample(log, k, x, ref, cmd, meas, mem, sensing):
             srow[S_COUNTS + i] = 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)  # nogil: a batch assembles its runs on several threads
 def ee_columns(p, q, q_level, ee, ee_d, pos_err, rot_err):
     """End-effector pose of each row of ``q`` (n, 8) and of ``q_level`` (the planned,
     level configuration), the position error [m] and the rotation angle between the

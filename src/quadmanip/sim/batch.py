@@ -22,16 +22,19 @@ numba type.
 Waves and memory.  The summary is computed at the full control rate from the
 full-rate log block (``_log.FULL``, 41 float64 per sample: ~10 MB for a 60 s
 mission) whatever ``[sim] log_every`` stores, so a group is flown in *waves* of at
-most ``wave_bytes`` of logs (default 256 MiB, at least ``2 threads`` vehicles): only
-the engines of the wave in flight and of the one being assembled are alive, never
-1000 vehicles' logs.  Each wave's results are reduced to their summary (and, when
+most ``wave_bytes`` of logs (default 128 MiB, at least ``2 threads`` vehicles): only
+the engines of the wave being built, the one in flight and the one being assembled
+are alive, never 1000 vehicles' logs.  Each wave's results are reduced to their summary (and, when
 asked, the stored, ``log_every``-decimated log) before the engines are dropped.
 
 Overlap.  The compiled call releases the GIL (``nogil=True``) and runs in a helper
-thread, so while wave ``i`` flies on the numba threads this thread builds wave
-``i + 1`` and assembles and summarises wave ``i - 1`` (the Python post-run pass costs
-about as much as the loop: measured 2-3 us and ~1.5 us per sample against the loop's
-2.6 us, ``benchmarks/bench_sweep.py``).
+thread, so while wave ``w`` flies on the numba threads this thread builds wave
+``w + 1`` and ``threads`` helper threads assemble and summarise wave ``w - 1``
+(:meth:`Engine.result`, :meth:`SimResult.summary`: numpy on whole columns and the
+compiled ``ee_columns``, which release the GIL).  The post-run pass costs more than
+the loop (cProfile over three default missions: 5-9 us per sample on a loaded
+machine, half of it ``_log.assemble``, against the loop's 2.6 us quiet / ~5 us
+loaded), so it must run in parallel too for the batch to scale.
 
 Threads.  ``threads`` numba threads (default :func:`numba.config.NUMBA_NUM_THREADS`,
 the cores); ``threads=1`` runs the same loop without a parallel region
@@ -50,6 +53,7 @@ from __future__ import annotations
 
 import os
 import threading
+from collections import deque
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
@@ -71,7 +75,7 @@ from .scenario import Scenario
 __all__ = ["BatchRun", "iter_batch", "simulate_batch", "threading_layer"]
 
 #: Default bound on the logs of one wave [bytes].
-WAVE_BYTES = 256 * 2**20
+WAVE_BYTES = 128 * 2**20
 
 _LAUNCH = threading.Lock()
 
@@ -194,19 +198,14 @@ def _fly_wave(wave: _Wave, threads: int) -> None:
     wave.out = (status, k_end, var)
 
 
-def _finish(wave: _Wave, keep_log: bool) -> list[BatchRun]:
-    """Each engine's result as :meth:`Engine.run` ends it (one result assembly)."""
-    assert wave.out is not None
-    status, k_end, var = wave.out
-    runs = []
-    for j, (i, e) in enumerate(wave.engines):
-        e.finish(int(status[j]), int(k_end[j]), int(var[j]), e.n_samples)
-        res = e.result()
-        summ = res.summary()
-        steps = int(round(float(summ.get("sim_time_s", 0.0)) / e.scenario.sim.step))
-        runs.append(BatchRun(i, e.scenario, res.status, res.message, summ,
-                             res.log if keep_log else None, steps))
-    return runs
+def _finish(i: int, e: Engine, out: tuple[int, int, int], keep_log: bool) -> BatchRun:
+    """Engine ``e``'s result as :meth:`Engine.run` ends it (the one result assembly)."""
+    e.finish(*out, e.n_samples)
+    res = e.result()
+    summ = res.summary()
+    steps = int(round(float(summ.get("sim_time_s", 0.0)) / e.scenario.sim.step))
+    return BatchRun(i, e.scenario, res.status, res.message, summ,
+                    res.log if keep_log else None, steps)
 
 
 def iter_batch(scenarios: Sequence[Scenario], *, threads: int | None = None,
@@ -277,23 +276,48 @@ def iter_batch(scenarios: Sequence[Scenario], *, threads: int | None = None,
                 open_[key] = (w, size)
         yield from (w for w, _ in open_.values())
 
-    with ThreadPoolExecutor(1, thread_name_prefix="quadmanip-batch") as ex:
-        flying: tuple[_Wave, Future[None]] | None = None
+    # three stages overlap: this thread builds wave w + 1 while wave w flies (one
+    # helper thread in the compiled, GIL-free call) and wave w - 1 is assembled and
+    # summarised on `threads` helper threads (numpy and ee_columns release the GIL);
+    # at most those three waves' logs are alive
+    fly = ThreadPoolExecutor(1, thread_name_prefix="quadmanip-fly")
+    post = ThreadPoolExecutor(threads, thread_name_prefix="quadmanip-post")
+    posting: deque[tuple[int, Future[BatchRun]]] = deque()
+    flying: tuple[int, _Wave, Future[None]] | None = None
+
+    def land(fl: tuple[int, _Wave, Future[None]]) -> Iterator[BatchRun]:
+        """Wait for a flying wave and hand its engines to the post threads; yield the
+        runs of waves older than the one before it."""
+        w, wave, fut = fl
+        fut.result()
+        assert wave.out is not None
+        status, k_end, var = wave.out
+        while posting and posting[0][0] < w - 1:
+            yield posting.popleft()[1].result()
+        for j, (i, e) in enumerate(wave.engines):
+            out = (int(status[j]), int(k_end[j]), int(var[j]))
+            posting.append((w, post.submit(_finish, i, e, out, keep_log)))
+        wave.engines = []
+
+    try:
+        w = 0
         for item in waves():
             if isinstance(item, BatchRun):
                 yield item
                 continue
-            # the next wave is built (above) while the last flies; then it flies while
-            # the last is assembled
             if flying is not None:
-                flying[1].result()
-            prev = flying
-            flying = (item, ex.submit(_fly_wave, item, threads))
-            if prev is not None:
-                yield from _finish(prev[0], keep_log)
+                yield from land(flying)
+            flying = (w, item, fly.submit(_fly_wave, item, threads))
+            w += 1
+            while posting and posting[0][1].done():
+                yield posting.popleft()[1].result()
         if flying is not None:
-            flying[1].result()
-            yield from _finish(flying[0], keep_log)
+            yield from land(flying)
+        while posting:
+            yield posting.popleft()[1].result()
+    finally:
+        fly.shutdown(wait=True, cancel_futures=True)
+        post.shutdown(wait=True, cancel_futures=True)
 
 
 def simulate_batch(scenarios: Sequence[Scenario], *, threads: int | None = None,
