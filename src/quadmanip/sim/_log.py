@@ -213,7 +213,8 @@ def assemble(full: np.ndarray, stored: np.ndarray, every: int, Tc: float, p: np.
     ``every``-th of the ``len(full)`` samples) and the full-rate table (the stored
     columns NaN between stored samples) the summary reads."""
     tab = _full_table(full, Tc, p, has_arm)
-    log = tab[::every].copy()
+    # every sample stored: the table itself (a copy of it cost ~10 % of the post-run pass)
+    log = tab if every == 1 else tab[::every].copy()
     m = log.shape[0]
     s = stored[:m]
     for name, off, width in (("u1", S_PWM, N_ROTORS), ("T", S_U, NU), ("T_cmd", S_CMD, NU),

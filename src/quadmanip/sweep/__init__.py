@@ -2,7 +2,7 @@
 
 >>> from quadmanip.sweep import load_sweep, run_sweep     # doctest: +SKIP
 >>> spec = load_sweep("pick_map.toml")                    # a scenario with [sweep]
->>> outcome = run_sweep(spec.runs(), "runs/pick-map", backend="pool", workers=2)
+>>> outcome = run_sweep(spec.runs(), "runs/pick-map", workers=2)  # a batch on 2 threads
 
 * :mod:`quadmanip.sweep.spec`: the ``[sweep]`` table (grid, random, seeds) and the
   random-mission runs (:func:`mission_runs`, from :mod:`quadmanip.sim.missions`);
