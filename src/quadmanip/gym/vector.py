@@ -67,8 +67,7 @@ def batch_step(pk, rk, ck, bundles, k0, k1, horizons, off, tc, status, k_end, va
 def _bundles(env: QuadmanipEnv) -> tuple[Any, ...]:
     e = env.engine
     assert e is not None
-    return (e._clock, e._plant, e._events, e._sense, e._reference, e._ctrl, e._alloc,
-            e._guard, e.mem, e._log)
+    return e.bundles()
 
 
 class QuadmanipVectorEnv(VectorEnv):
