@@ -68,7 +68,7 @@ def flatten(d: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
 def summary_row(index: int, summary: Mapping[str, Any], step: float) -> dict[str, Any]:
     """The row of run ``index`` from its ``summary.json`` dictionary (``step``: the RK4
     step [s], for ``vehicle_steps``).  One place for a row's layout, whichever way the
-    run was flown (``simulate()`` here; a compiled batch later)."""
+    run was flown (:func:`run_rows` flies them in compiled batches)."""
     s = summary
     # from the simulated time, not the log's rows (a decimated log has fewer)
     steps = int(round(float(s.get("sim_time_s", 0.0)) / step))
