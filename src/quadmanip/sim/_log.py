@@ -133,7 +133,7 @@ def log_sample(log, k, x, ref, cmd, meas, mem, sensing):
             srow[S_COUNTS + i] = 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)  # nogil: a batch assembles its runs on several threads
 def ee_columns(p, q, q_level, ee, ee_d, pos_err, rot_err):
     """End-effector pose of each row of ``q`` (n, 8) and of ``q_level`` (the planned,
     level configuration), the position error [m] and the rotation angle between the
@@ -239,7 +239,8 @@ def assemble(full: np.ndarray, stored: np.ndarray, every: int, Tc: float, p: np.
     ``every``-th of the ``len(full)`` samples) and the full-rate table (the stored
     columns NaN between stored samples) the summary reads."""
     tab = full_table(full, Tc, p, has_arm)
-    log = tab[::every].copy()
+    # every sample stored: the table itself (a copy of it cost ~10 % of the post-run pass)
+    log = tab if every == 1 else tab[::every].copy()
     m = log.shape[0]
     s = stored[:m]
     for name, off, width in STORED_BLOCKS:
