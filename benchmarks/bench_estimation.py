@@ -30,7 +30,10 @@ Cost per sample, like with like: (a) compiled, over a whole recording in one cal
 ``dcm_run`` against ``vqf.offlineVQF`` (C++); (b) called sample by sample from Python,
 each returning the quaternion: ``AttitudeFilter.update`` against ``VQF.update`` +
 ``getQuat9D`` and imufusion's ``update`` + ``quaternion``, in the same loop over the
-same rows (the loop and the row indexing, timed alone, are printed too).
+same rows (the loop and the row indexing, timed alone, are printed too, and each
+filter's cost net of it).  Times are the process's CPU time (``time.process_time``),
+best of a few repeats: on the shared 2-core machine the wall clock counts the waits for
+a core (load 6: 2-3x), the CPU time does not, and the ratios come from the same process.
 
 Run: ``python benchmarks/bench_estimation.py`` (``--no-ahrs`` skips the two slow
 pure-Python anchors, ~4 s per trial each).
@@ -135,11 +138,12 @@ def run_vqf(rec) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _best(fn, n: int, repeats: int) -> float:
+    """Best CPU seconds per sample over ``repeats`` runs of ``fn`` (``n`` samples each)."""
     best = np.inf
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         fn()
-        best = min(best, (time.perf_counter() - t0) / n)
+        best = min(best, (time.process_time() - t0) / n)
     return best
 
 
@@ -163,7 +167,7 @@ def cost_compiled(rec, repeats: int = 5) -> dict[str, float]:
             "vqf.offlineVQF": _best(lambda: offlineVQF(gy, ac, mg, ts, {}), n, repeats)}
 
 
-def cost_python(rec, n: int = 20000, repeats: int = 3) -> dict[str, float]:
+def cost_python(rec, n: int = 20000, repeats: int = 5) -> dict[str, float]:
     """Seconds per sample, called sample by sample from Python (quaternion returned)."""
     import vqf
 
@@ -278,9 +282,11 @@ def print_costs(rec, name: str) -> None:
           f"{c['vqf.offlineVQF'] * 1e9:.0f} ns, ratio {c['dcm_run'] / c['vqf.offlineVQF']:.3f}")
     p = cost_python(rec)
     ref = p["VQF.update+getQuat9D"]
+    loop = p["loop and row indexing alone"]
     for label, v in p.items():
+        net = "" if v is loop else f", net of the loop {(v - loop) * 1e6:6.3f} us"
         print(f"  from Python, per sample: {label:<30} {v * 1e6:6.3f} us  "
-              f"(/ VQF {v / ref:.3f})")
+              f"(/ VQF {v / ref:.3f}{net})")
 
 
 if __name__ == "__main__":

@@ -28,6 +28,16 @@ seen).  The shipped gains are then tuned on all trials and seeds 0-2, and the he
 distribution from the folds is what ``docs/estimation.md`` reports as the expected
 error on unseen trials.
 
+The rest detector's ``rest_rate_limit`` (a later rest must agree with the bias already
+estimated) is not searched -- the data sets have no controller holding a biased
+estimate, which is what it guards against -- but set from a measurement on the same
+training cases (:func:`rest_statistic`, ``--rest-statistic``): with the limit off, how far
+the gyro's low-pass during each declared rest after the first lies from the bias held
+when that rest's window opened (the bias change between rests plus the low-pass's
+noise) has a 99.9th percentile ``p``; the limit is ``4 p`` rounded up to 0.05 deg/s,
+so true rests pass with a wide margin while a creep of a few tenths of a degree per
+second does not.
+
 Run: ``python tools/tune_attitude.py --trials 150 --out tuning.json`` (about 4 min on
 an idle core, 20 min on the shared machine; needs optuna); ``--final-only`` skips the
 folds.  The recorded run is ``tools/tune_attitude_result.json``.
@@ -232,6 +242,51 @@ def tune(cases: list[Case], n_trials: int, seed: int = 0) -> tuple[dict[str, flo
     return dict(study.best_params), float(study.best_value)
 
 
+def rest_statistic(cases: list[Case]) -> dict[str, Any]:
+    """How far a later rest's gyro mean lies from the bias held before it: with the limit
+    switched off, at every sample of every declared rest after the first,
+    ``|gyro_lp + omega_I(window opened)|`` [deg/s] (bias change since the last rest plus
+    the low-pass's noise); and the limit it gives (``4 x`` the pooled 99.9th percentile,
+    rounded up to 0.05 deg/s)."""
+    from quadmanip.estimation import dcm
+
+    g = DcmGains(rest_rate_limit=10.0).to_array()
+    pooled: list[np.ndarray] = []
+    per_case: dict[str, list[float]] = {}
+    for c in cases:
+        if c.kind == "broad":
+            t, gyro, acc, mag = c.data.t, c.data.gyro, c.data.accel, c.data.mag
+        else:
+            s = c.data
+            t, gyro, acc = s.t_imu, s.gyro, s.accel
+            idx = np.clip(np.searchsorted(s.t_mag, t, side="right") - 1, 0, None)
+            mag = s.mag[idx]
+        gyro, acc, mag = (np.ascontiguousarray(x, dtype=np.float64) for x in (gyro, acc, mag))
+        st = dcm.new_state()
+        vals = []
+        held = np.zeros(3)
+        seen_before = False
+        for k in range(t.size):
+            if st[dcm.S_REST_T] == 0.0:  # no window open: the bias a new window compares with
+                held = st[dcm.S_OMEGA_I:dcm.S_OMEGA_I + 3].copy()
+                seen_before = st[dcm.S_REST_SEEN] != 0.0
+            dcm.dcm_update(st, g, gyro[k], acc[k], mag[k], True, 0.0 if k == 0 else
+                           float(t[k] - t[k - 1]))
+            if seen_before and st[dcm.S_REST] != 0.0:
+                cv = st[dcm.S_GYRO_LP:dcm.S_GYRO_LP + 3] + held
+                vals.append(math.degrees(math.sqrt(float(cv @ cv))))
+        v = np.array(vals)
+        pooled.append(v)
+        per_case[c.name] = ([float(x) for x in np.percentile(v, [50, 99.9, 100])] if v.size
+                            else [])
+    a = np.concatenate(pooled)
+    p = float(np.percentile(a, 99.9))
+    return {"samples": int(a.size), "p50_deg_s": float(np.percentile(a, 50)),
+            "p99_9_deg_s": p, "max_deg_s": float(a.max()),
+            "limit_deg_s": math.ceil(4.0 * p / 0.05 - 1e-9) * 0.05,
+            "per_case_p50_p99_9_max": per_case}
+
+
 def table(cases: list[Case], gains: DcmGains) -> dict[str, dict[str, float]]:
     return {c.name: score_case(c, gains) for c in cases}
 
@@ -241,11 +296,16 @@ def main() -> None:
     ap.add_argument("--trials", type=int, default=150, help="optuna trials per search")
     ap.add_argument("--final-only", action="store_true", help="skip the cross-validation")
     ap.add_argument("--out", type=Path, default=None, help="write the results as JSON")
+    ap.add_argument("--rest-statistic", action="store_true",
+                    help="only measure the statistic rest_rate_limit is set from")
     args = ap.parse_args()
     broad = load_broad()
     if not broad:
         raise SystemExit(f"no BROAD trials in {BROAD}")
     sim_train = load_sim(TRAIN_SEEDS)
+    if args.rest_statistic:
+        print(json.dumps(rest_statistic(broad + sim_train), indent=1))
+        return
     sim_test = load_sim(HELD_OUT_SEEDS)
     result: dict[str, Any] = {"objective": "mean + 0.25 * worst total RMSE [deg]",
                               "space": {k: list(v) for k, v in SPACE.items()},

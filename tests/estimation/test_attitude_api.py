@@ -93,6 +93,12 @@ def test_filter_object_equals_batch_run():
     dt = np.diff(t, prepend=t[0])
     out = np.array([f.update(g[k], a[k], m[k], dt[k]) for k in range(t.size)])
     np.testing.assert_array_equal(out, q)
+    # without a magnetometer (the step kernel takes it as an all-NaN sample), both presets
+    for preset in ("robust", "thesis"):
+        q6 = estimate_attitude(t, g, a, preset=preset)
+        f6 = AttitudeFilter(preset=preset)
+        out6 = np.array([f6.update(g[k], a[k], None, dt[k]) for k in range(t.size)])
+        np.testing.assert_array_equal(out6, q6)
 
 
 def test_attitude_estimators_implement_the_protocol():

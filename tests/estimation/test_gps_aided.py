@@ -114,7 +114,9 @@ def test_gps_velocity_stream_is_validated(flight):
 def test_kalman_steps_match_the_textbook_matrices():
     """The scalar-written covariance step and update against ``F P F^T + Q`` (Q checked
     against the integral of Phi G Qc G^T Phi^T) and ``P - K H P``."""
-    from quadmanip.estimation.navigation import KF_P, _kf_predict, _kf_update
+    from quadmanip.estimation.horizontal import KF_P
+    from quadmanip.estimation.horizontal import kf_predict as _kf_predict
+    from quadmanip.estimation.horizontal import kf_update as _kf_update
 
     rng = np.random.default_rng(0)
 

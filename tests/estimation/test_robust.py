@@ -46,10 +46,10 @@ def test_presets_fill_defaults_and_explicit_gains_win():
     # the scenario's [estimator_gains] table: attitude = { preset = "thesis" }
     nav = NavGains.model_validate({"attitude": {"preset": "thesis"}})
     assert nav.attitude == thesis
-    # in flight the thesis preset stays the default (docs/estimation.md), also when an
-    # attitude table overrides a gain without naming a preset
-    assert NavGains().attitude == thesis
-    assert NavGains.model_validate({"attitude": {"kp_rp": 0.3}}).attitude.preset == "thesis"
+    # in flight the robust preset is the default too (docs/estimation.md, "Rest in
+    # flight"), also when an attitude table overrides a gain without naming a preset
+    assert NavGains().attitude == DcmGains()
+    assert NavGains.model_validate({"attitude": {"kp_rp": 0.3}}).attitude.preset == "robust"
     assert NavGains.model_validate({"attitude": {"preset": "robust"}}).attitude == DcmGains()
     with pytest.raises(InputError, match="preset"):
         AttitudeFilter(preset="fast")

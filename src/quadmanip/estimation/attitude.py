@@ -28,7 +28,6 @@ from .dcm import (
     STEP_BAD_DT,
     STEP_BAD_GYRO,
     STEP_BAD_MAG,
-    STEP_OK,
     W_GAINS,
     W_Q,
     W_STATE,
@@ -186,7 +185,8 @@ class AttitudeFilter:
         self.state = self._work[W_STATE:W_STATE + NS]
         self._g = self._work[W_GAINS:W_GAINS + NG]
         self._q = self._work[W_Q:W_Q + 4]
-        self._zero3 = np.zeros(3)
+        #: "no magnetometer" for the step kernel: an all-NaN sample (a dropout)
+        self._no_mag = np.full(3, np.nan)
 
     def update(self, gyro: np.ndarray, accel: np.ndarray, mag: np.ndarray | None = None,
                dt: float = 0.0) -> np.ndarray:
@@ -196,21 +196,21 @@ class AttitudeFilter:
         and runs the sample when the inputs are contiguous float64 vectors (a row of
         an (N, 3) array is); anything else is converted first.
         """
+        # the per-sample cost from Python is the call itself (docs/estimation.md, "Cost
+        # from Python"): one compiled call, no numpy before it, ``if code`` on the int
         try:
-            if mag is None:
-                code = dcm_filter_step(self._work, gyro, accel, self._zero3, False, dt)
-            else:
-                code = dcm_filter_step(self._work, gyro, accel, mag, True, dt)
+            code = dcm_filter_step(self._work, gyro, accel,
+                                   self._no_mag if mag is None else mag, dt)
         except TypeError:  # not float64 C vectors (lists, float32, 2-D, ...): convert
             code = self._update_converted(gyro, accel, mag, dt)
-        if code != STEP_OK:
+        if code:
             raise InputError(self._message(code, gyro, accel, mag, dt))
         return self._q.copy()
 
     def _update_converted(self, gyro: Any, accel: Any, mag: Any, dt: Any) -> int:
         gy = np.ascontiguousarray(gyro, dtype=np.float64)
         ac = np.ascontiguousarray(accel, dtype=np.float64)
-        mg = self._zero3 if mag is None else np.ascontiguousarray(mag, dtype=np.float64)
+        mg = self._no_mag if mag is None else np.ascontiguousarray(mag, dtype=np.float64)
         for name, v in (("gyro", gy), ("accel", ac), ("mag", mg)):
             if v.shape != (3,):
                 raise InputError(f"{name}: shape {v.shape}; expected (3,)")
@@ -218,7 +218,7 @@ class AttitudeFilter:
             step = float(dt)
         except (TypeError, ValueError):
             raise InputError(f"dt={dt!r}: expected a finite step >= 0 s") from None
-        return int(dcm_filter_step(self._work, gy, ac, mg, mag is not None, step))
+        return int(dcm_filter_step(self._work, gy, ac, mg, step))
 
     @staticmethod
     def _message(code: int, gyro: Any, accel: Any, mag: Any, dt: Any) -> str:

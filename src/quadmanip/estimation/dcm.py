@@ -128,7 +128,8 @@ G_MAG_NEW_T = 23  #: a new stable field is accepted after this long while rotati
 G_MAG_NEW_GYR = 24  #: rotation rate above which the new-field timer counts [rad/s]
 G_MAG_CUR_TAU = 25  #: low-pass time constant of the field's norm and dip [s]
 G_MAG_UNDIST_T = 26  #: the field must match this long before it counts as undisturbed [s]
-NG = 27  #: length of the gains vector
+G_REST_RATE = 27  #: after the first rest: rest needs |gyro_lp - bias estimate| below this [rad/s]
+NG = 28  #: length of the gains vector
 
 
 
@@ -257,6 +258,14 @@ class DcmGains(BaseModel):
                                              "faster than this")
     mag_current_tau: Real = _g(0.05, unit="s", gt=0, le=100, source="VQF magCurrentTau",
                                 description="low-pass time constant of the field norm and dip")
+    rest_rate_limit: Real = _g(math.radians(0.45), unit="rad/s", gt=0, le=10,
+                                source="docs/estimation.md, 'Rest in flight': 4x the 99.9th "
+                                       "percentile of the statistic at rest on the tuning set",
+                                description="once a rest has given a bias estimate, a later rest "
+                                            "also needs the bias-corrected low-passed rate "
+                                            "|gyro_lp + omega_I| below this (a slow rotation, "
+                                            "e.g. a controller holding a biased estimate, is "
+                                            "not taken for rest)")
     mag_undisturbed_time: Real = _g(0.5, unit="s", ge=0, le=1e6,
                                      source="VQF magMinUndisturbedTime",
                                      description="the field must match the reference this long "
@@ -302,6 +311,7 @@ class DcmGains(BaseModel):
         g[G_MAG_NEW_GYR] = self.mag_new_min_gyro
         g[G_MAG_CUR_TAU] = self.mag_current_tau
         g[G_MAG_UNDIST_T] = self.mag_undisturbed_time
+        g[G_REST_RATE] = self.rest_rate_limit
         return g
 
 
@@ -415,6 +425,60 @@ def dcm_align(state: np.ndarray, accel_b: np.ndarray, mag_b: np.ndarray, use_mag
 
 
 @njit(cache=True)
+def _r_entries(state: np.ndarray) -> tuple[float, float, float, float, float, float, float,
+                                            float, float]:
+    """The nine entries of ``R_ib``, row-major."""
+    return (state[S_R + 0], state[S_R + 1], state[S_R + 2], state[S_R + 3], state[S_R + 4],
+            state[S_R + 5], state[S_R + 6], state[S_R + 7], state[S_R + 8])
+
+
+@njit(cache=True)
+def _held_gyro(state: np.ndarray, gyro_b: np.ndarray) -> tuple[float, float, float]:
+    """The gyro sample; a non-finite one (a dropout) is replaced by the last finite one."""
+    gx = gyro_b[0]
+    gy = gyro_b[1]
+    gz = gyro_b[2]
+    if not (math.isfinite(gx) and math.isfinite(gy) and math.isfinite(gz)):
+        return state[S_GYRO_LAST + 0], state[S_GYRO_LAST + 1], state[S_GYRO_LAST + 2]
+    state[S_GYRO_LAST + 0] = gx
+    state[S_GYRO_LAST + 1] = gy
+    state[S_GYRO_LAST + 2] = gz
+    return gx, gy, gz
+
+
+@njit(cache=True)
+def _apply_correction(state: np.ndarray, gains: np.ndarray, gx: float, gy: float, gz: float,
+                      px: float, py: float, pz: float, dt: float) -> None:
+    """Both presets' last stage: ``omega_B = gyro + omega_I`` (the integrator already
+    updated), ``R <- R exp([(omega_B + omega_P) dt]x)``, record omega_P, omega_B, time."""
+    obx = gx + state[S_OMEGA_I + 0]
+    oby = gy + state[S_OMEGA_I + 1]
+    obz = gz + state[S_OMEGA_I + 2]
+    _rotate_body(state, (obx + px) * dt, (oby + py) * dt, (obz + pz) * dt,
+                 gains[G_FIRST_ORDER] != 0.0)
+    state[S_OMEGA_P + 0] = px
+    state[S_OMEGA_P + 1] = py
+    state[S_OMEGA_P + 2] = pz
+    state[S_OMEGA_B + 0] = obx
+    state[S_OMEGA_B + 1] = oby
+    state[S_OMEGA_B + 2] = obz
+    state[S_TIME] += dt
+
+
+@njit(cache=True)
+def _record_errors(state: np.ndarray, erx: float, ery: float, erz: float, eyx: float,
+                   eyy: float, eyz: float, w: float) -> None:
+    """Record the roll/pitch and yaw error vectors (body axes) and the accelerometer weight."""
+    state[S_ERR_RP + 0] = erx
+    state[S_ERR_RP + 1] = ery
+    state[S_ERR_RP + 2] = erz
+    state[S_ERR_YAW + 0] = eyx
+    state[S_ERR_YAW + 1] = eyy
+    state[S_ERR_YAW + 2] = eyz
+    state[S_ACC_W] = w
+
+
+@njit(cache=True)
 def _renormalize(state: np.ndarray) -> None:
     """Premerlani & Bizard Eqs. 18-21: orthogonalise rows 0, 1, rebuild row 2, rescale."""
     r0x = state[S_R + 0]
@@ -456,15 +520,7 @@ def _renormalize(state: np.ndarray) -> None:
 def _rotate_body(state: np.ndarray, wx: float, wy: float, wz: float, first_order: bool) -> None:
     """``R <- R exp([w]x)`` (Rodrigues), ``w`` the body-axes rotation vector [rad] of the step;
     first order: ``R (I + [w]x)``.  Renormalises (Premerlani & Bizard Eqs. 18-21)."""
-    r00 = state[S_R + 0]
-    r01 = state[S_R + 1]
-    r02 = state[S_R + 2]
-    r10 = state[S_R + 3]
-    r11 = state[S_R + 4]
-    r12 = state[S_R + 5]
-    r20 = state[S_R + 6]
-    r21 = state[S_R + 7]
-    r22 = state[S_R + 8]
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = _r_entries(state)
     th2 = wx * wx + wy * wy + wz * wz
     if first_order:
         a = 1.0
@@ -539,28 +595,10 @@ def _robust_update(
        used at ``kp_yaw / mag_reject_factor``; a new field stable for
        ``mag_new_time`` while rotating becomes the reference.
     """
-    r00 = state[S_R + 0]
-    r01 = state[S_R + 1]
-    r02 = state[S_R + 2]
-    r10 = state[S_R + 3]
-    r11 = state[S_R + 4]
-    r12 = state[S_R + 5]
-    r20 = state[S_R + 6]
-    r21 = state[S_R + 7]
-    r22 = state[S_R + 8]
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = _r_entries(state)
 
     # ---- gyro (NaN dropouts: hold the last sample)
-    gx = gyro_b[0]
-    gy = gyro_b[1]
-    gz = gyro_b[2]
-    if not (math.isfinite(gx) and math.isfinite(gy) and math.isfinite(gz)):
-        gx = state[S_GYRO_LAST + 0]
-        gy = state[S_GYRO_LAST + 1]
-        gz = state[S_GYRO_LAST + 2]
-    else:
-        state[S_GYRO_LAST + 0] = gx
-        state[S_GYRO_LAST + 1] = gy
-        state[S_GYRO_LAST + 2] = gz
+    gx, gy, gz = _held_gyro(state, gyro_b)
     ax = accel_b[0]
     ay = accel_b[1]
     az = accel_b[2]
@@ -592,8 +630,18 @@ def _robust_update(
                                          + (az - state[S_ACC_LP + 2]) ** 2 - state[S_REST_DEV_A])
         dg = state[S_REST_DEV_G]
         da = state[S_REST_DEV_A]
-        if (acc_ok and dg < thg * thg and da < tha * tha and abs(lx) < thg and abs(ly) < thg
-                and abs(lz) < thg):
+        # once a rest has given a bias estimate, a later rest must also agree with it: a
+        # rotation slower than rest_gyro_threshold (a rig creeping, a controller holding an
+        # estimate that drifts with a bias error) is otherwise averaged into the "bias",
+        # and the error then sustains itself (docs/estimation.md, "Rest in flight")
+        still = True
+        if state[S_REST_SEEN] != 0.0:
+            cx = lx + state[S_OMEGA_I + 0]
+            cy = ly + state[S_OMEGA_I + 1]
+            cz = lz + state[S_OMEGA_I + 2]
+            still = cx * cx + cy * cy + cz * cz < gains[G_REST_RATE] ** 2
+        if (acc_ok and still and dg < thg * thg and da < tha * tha and abs(lx) < thg
+                and abs(ly) < thg and abs(lz) < thg):
             state[S_REST_T] += dt
             km = dt / state[S_REST_T]
             kmin = dt / gains[G_REST_BIAS_TAU]
@@ -739,11 +787,6 @@ def _robust_update(
                 c = state[S_BIAS_ANCHOR + k]
                 v = min(max(v, c - bm), c + bm)
                 state[S_OMEGA_I + k] = min(max(v, -lim), lim)
-    obx = gx + state[S_OMEGA_I + 0]
-    oby = gy + state[S_OMEGA_I + 1]
-    obz = gz + state[S_OMEGA_I + 2]
-    _rotate_body(state, (obx + px) * dt, (oby + py) * dt, (obz + pz) * dt,
-                 gains[G_FIRST_ORDER] != 0.0)
 
     # ---- the correction also rotates f_lp (it was measured in the corrected frame):
     # inertial rotation vector c = (kp e_I + ky yaw_ang e_z) dt, f <- exp([c]x) f (1st order,
@@ -761,20 +804,8 @@ def _robust_update(
     state[S_FLP + 1] = g1 * sc
     state[S_FLP + 2] = g2 * sc
 
-    state[S_OMEGA_P + 0] = px
-    state[S_OMEGA_P + 1] = py
-    state[S_OMEGA_P + 2] = pz
-    state[S_OMEGA_B + 0] = obx
-    state[S_OMEGA_B + 1] = oby
-    state[S_OMEGA_B + 2] = obz
-    state[S_ERR_RP + 0] = ebx
-    state[S_ERR_RP + 1] = eby
-    state[S_ERR_RP + 2] = ebz
-    state[S_ERR_YAW + 0] = eyx
-    state[S_ERR_YAW + 1] = eyy
-    state[S_ERR_YAW + 2] = eyz
-    state[S_ACC_W] = 1.0
-    state[S_TIME] += dt
+    _apply_correction(state, gains, gx, gy, gz, px, py, pz, dt)
+    _record_errors(state, ebx, eby, ebz, eyx, eyy, eyz, 1.0)
 
 
 @njit(cache=True)
@@ -835,15 +866,7 @@ def dcm_update_ref(
     if gains[G_ROBUST] != 0.0:
         _robust_update(state, gains, gyro_b, accel_b, mag_b, use_mag, dt, fx_i, fy_i, fz_i)
         return
-    r00 = state[S_R + 0]
-    r01 = state[S_R + 1]
-    r02 = state[S_R + 2]
-    r10 = state[S_R + 3]
-    r11 = state[S_R + 4]
-    r12 = state[S_R + 5]
-    r20 = state[S_R + 6]
-    r21 = state[S_R + 7]
-    r22 = state[S_R + 8]
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = _r_entries(state)
 
     # ---- roll/pitch error from the accelerometer (Premerlani Eq. 27, z up)
     ax = accel_b[0]
@@ -903,17 +926,7 @@ def dcm_update_ref(
                 eyz = ang * r22
 
     # ---- gyro (NaN dropouts: hold the last sample)
-    gx = gyro_b[0]
-    gy = gyro_b[1]
-    gz = gyro_b[2]
-    if not (math.isfinite(gx) and math.isfinite(gy) and math.isfinite(gz)):
-        gx = state[S_GYRO_LAST + 0]
-        gy = state[S_GYRO_LAST + 1]
-        gz = state[S_GYRO_LAST + 2]
-    else:
-        state[S_GYRO_LAST + 0] = gx
-        state[S_GYRO_LAST + 1] = gy
-        state[S_GYRO_LAST + 2] = gz
+    gx, gy, gz = _held_gyro(state, gyro_b)
 
     # ---- PI drift correction
     kp = gains[G_KP_RP] * w
@@ -932,29 +945,8 @@ def dcm_update_ref(
         state[S_OMEGA_I + 0] = min(max(ix, -lim), lim)
         state[S_OMEGA_I + 1] = min(max(iy, -lim), lim)
         state[S_OMEGA_I + 2] = min(max(iz, -lim), lim)
-    obx = gx + state[S_OMEGA_I + 0]
-    oby = gy + state[S_OMEGA_I + 1]
-    obz = gz + state[S_OMEGA_I + 2]
-    wx = (obx + px) * dt
-    wy = (oby + py) * dt
-    wz = (obz + pz) * dt
-
-    _rotate_body(state, wx, wy, wz, gains[G_FIRST_ORDER] != 0.0)
-
-    state[S_OMEGA_P + 0] = px
-    state[S_OMEGA_P + 1] = py
-    state[S_OMEGA_P + 2] = pz
-    state[S_OMEGA_B + 0] = obx
-    state[S_OMEGA_B + 1] = oby
-    state[S_OMEGA_B + 2] = obz
-    state[S_ERR_RP + 0] = erx
-    state[S_ERR_RP + 1] = ery
-    state[S_ERR_RP + 2] = erz
-    state[S_ERR_YAW + 0] = eyx
-    state[S_ERR_YAW + 1] = eyy
-    state[S_ERR_YAW + 2] = eyz
-    state[S_ACC_W] = w
-    state[S_TIME] += dt
+    _apply_correction(state, gains, gx, gy, gz, px, py, pz, dt)
+    _record_errors(state, erx, ery, erz, eyx, eyy, eyz, w)
 
 
 @njit(cache=True)
@@ -1039,19 +1031,20 @@ STEP_BAD_MAG = 3  #: mag not of length 3 or infinite
 STEP_BAD_DT = 4  #: dt negative or not finite
 
 
-@njit("int64(float64[::1], float64[::1], float64[::1], float64[::1], boolean, float64)",
-      cache=True)
+@njit("int64(float64[::1], float64[::1], float64[::1], float64[::1], float64)", cache=True)
 def dcm_filter_step(work: np.ndarray, gyro_b: np.ndarray, accel_b: np.ndarray,
-                    mag_b: np.ndarray, use_mag: bool, dt: float) -> int:
+                    mag_b: np.ndarray, dt: float) -> int:
     """Check one sample, run :func:`dcm_update`, write the quaternion: one compiled call.
 
     ``work`` holds the state, the gains and the output quaternion (layout ``W_*``).
     The checks happen here rather than in numpy before the call because the
     call's dispatch is the per-sample cost that matters from Python (measured:
-    numpy checks and a second call for the quaternion took 2.5-3.4 us per sample,
-    this one call ~0.6 us; ``benchmarks/bench_estimation.py``).  NaN entries are
-    allowed (dropouts, handled by the kernel); infinities are not.  Returns a
-    ``STEP_*`` code; on an error nothing is updated.
+    numpy checks and a second call for the quaternion took 2.5-3.4 us per sample;
+    ``benchmarks/bench_estimation.py``).  No magnetometer is an all-NaN ``mag_b``
+    (a dropout, exactly as ``use_mag=False``: no flag argument, whose typing by the
+    dispatcher cost ~0.04 us per call).  NaN entries are allowed (dropouts, handled
+    by the kernel); infinities are not.  Returns a ``STEP_*`` code; on an error
+    nothing is updated.
     """
     if gyro_b.shape[0] != 3:
         return STEP_BAD_GYRO
@@ -1064,11 +1057,11 @@ def dcm_filter_step(work: np.ndarray, gyro_b: np.ndarray, accel_b: np.ndarray,
             return STEP_BAD_GYRO
         if math.isinf(accel_b[k]):
             return STEP_BAD_ACCEL
-        if use_mag and math.isinf(mag_b[k]):
+        if math.isinf(mag_b[k]):
             return STEP_BAD_MAG
     if not (dt >= 0.0 and math.isfinite(dt)):
         return STEP_BAD_DT
     state = work[W_STATE:W_STATE + NS]
-    dcm_update(state, work[W_GAINS:W_GAINS + NG], gyro_b, accel_b, mag_b, use_mag, dt)
+    dcm_update(state, work[W_GAINS:W_GAINS + NG], gyro_b, accel_b, mag_b, True, dt)
     dcm_quaternion(state, work[W_Q:W_Q + 4])
     return STEP_OK
