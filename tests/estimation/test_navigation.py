@@ -7,7 +7,7 @@ import pytest
 from truth import rotation_history
 
 from quadmanip.errors import InputError
-from quadmanip.estimation import NavGains, run_estimator
+from quadmanip.estimation import DcmGains, NavGains, run_estimator
 from quadmanip.estimation.navigation import NNS, nav_step, new_nav_state
 from quadmanip.sensors import SensorSuite, simulate_sensors
 from quadmanip.state import IPSI, ITH1, ITH2, IX, IY, IZ, NX, XV
@@ -22,9 +22,10 @@ def flight():
     return t, q, v, s
 
 
-def test_estimate_layout_and_accuracy(flight):
+@pytest.mark.parametrize("preset", ["thesis", "robust"])
+def test_estimate_layout_and_accuracy(flight, preset):
     t, q, v, s = flight
-    out = run_estimator(s, 100.0)
+    out = run_estimator(s, 100.0, gains=NavGains(attitude=DcmGains(preset=preset)))
     assert out.x_hat.shape == (out.t.size, NX)
     np.testing.assert_allclose(np.diff(out.t), 0.01)
     assert np.all(np.isnan(out.x_hat[:, [ITH1, ITH2, XV + ITH1, XV + ITH2]]))
@@ -43,8 +44,10 @@ def test_estimate_layout_and_accuracy(flight):
         # streams carry no GPS velocity); measured 1.8-2.8 m rms (seeds 42, 1, 2): the
         # 0.4 m/s^2 horizontal acceleration tilts the gravity-only DCM estimate (~a/g),
         # which biases the accelerometer-driven prediction (with GPS velocity the
-        # attitude is aided: tests/estimation/test_gps_aided.py)
-        assert np.sqrt(np.mean(e**2)) < 3.0
+        # attitude is aided: tests/estimation/test_gps_aided.py).  The robust preset (the
+        # default) low-passes the gravity reference over 3 s, so a held acceleration
+        # tilts it more: measured 3.1-4.1 m rms (seeds 42, 1; docs/estimation.md)
+        assert np.sqrt(np.mean(e**2)) < (3.0 if preset == "thesis" else 4.5)
     vz = np.interp(out.t, t, v[:, IZ])
     # measured 0.03-0.05 m/s rms (the altitude filter estimates the accelerometer bias)
     assert np.sqrt(np.mean((out.x_hat[late, XV + IZ] - vz[late]) ** 2)) < 0.08

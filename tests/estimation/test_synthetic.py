@@ -66,19 +66,23 @@ def test_noiseless_sensors_recover_the_attitude(truth):
     np.testing.assert_allclose(out.x_hat[:, 11:14], om, atol=0.02)
 
 
+@pytest.mark.parametrize("preset", ["thesis", "robust"])
 @pytest.mark.parametrize("seed", [0, 1])
-def test_datasheet_noise_recovers_the_attitude(truth, seed):
+def test_datasheet_noise_recovers_the_attitude(truth, seed, preset):
     t, q, v, vd = truth
     s = simulate_sensors(t, q, v, vd, SensorSuite(), rng=np.random.default_rng(seed))
-    out = run_estimator(s, 200.0)
+    out = run_estimator(s, 200.0, gains=NavGains(attitude=DcmGains(preset=preset)))
     tot, head, incl = _errors_deg(out.t, out.quaternion, t, q)
     late = out.t > 10.0
     rms = float(np.sqrt(np.mean(tot[late] ** 2)))
     # measured (seeds 0, 1, 2): 0.43-0.51 deg rms, max 0.77-0.99 deg; the accelerometer's
     # residual bias (10 mg per axis ~ 0.6 deg of tilt) dominates, the ITG3205's turn-on
-    # bias is absorbed by the integrators
-    assert rms < 0.8
-    assert tot[late].max() < 1.5
+    # bias is absorbed by the integrators.  The robust preset (the default) learns the
+    # bias at rest, and this motion never rests: it keeps the turn-on z bias as a heading
+    # error b_z / kp_yaw, measured 0.49-0.81 deg rms, max 0.74-1.27 (docs/estimation.md;
+    # in flight the 10 s on the pad is the rest)
+    assert rms < (0.8 if preset == "thesis" else 1.0)
+    assert tot[late].max() < (1.5 if preset == "thesis" else 1.6)
     # hover at 1 m, but tilts up to 34 deg put the ground outside the sonar's beam most
     # of the time: the altitude rests on the barometer (0.25 m noise, drifting 1 cm/rt(s))
     assert np.nanmean(np.abs(out.x_hat[late, IZ] - 1.0)) < 0.3

@@ -94,6 +94,27 @@ from .horizontal import (
     hor_step,
 )
 
+# --------------------------------------------------------------------------- measurement kinds
+#: The readings the estimator consumes besides the IMU (whose sample drives the step), as
+#: one table: (kind, width of a reading).  A reading is handed over with
+#: :func:`nav_measure` as soon as it is taken; the next :func:`nav_imu` consumes every
+#: pending reading, each by its kind (the latest of a kind wins), as Crazyflie's
+#: estimator empties its measurement queue on each prediction.  A new kind: a row here,
+#: its slot is derived below, and its handling in :func:`nav_imu`.
+MEAS_KINDS: tuple[tuple[str, int], ...] = (
+    ("mag", 3),  # body-axes field, any unit
+    ("baro", 1),  # altitude [m]
+    ("sonar", 1),  # slant range [m], NaN: no echo
+    ("gps", 5),  # local ENU X, Y, Z [m], then Xd, Yd [m/s] (NaN: not reported)
+)
+M_MAG, M_BARO, M_SONAR, M_GPS = range(len(MEAS_KINDS))
+MEAS_NAMES: tuple[str, ...] = tuple(k for k, _ in MEAS_KINDS)
+MEAS_WIDTH: tuple[int, ...] = tuple(w for _, w in MEAS_KINDS)
+#: offset of each kind's slot in the pending block: a flag (1.0: pending), then the reading
+MEAS_OFFSET: tuple[int, ...] = tuple(sum(1 + w for w in MEAS_WIDTH[:i])
+                                     for i in range(len(MEAS_KINDS)))
+N_MEAS = sum(1 + w for w in MEAS_WIDTH)  #: length of the pending block
+
 # --------------------------------------------------------------------------- nav layouts
 N_DCM = 0  #: DCM state (dcm.NS entries)
 N_ALT = N_DCM + NS  #: altitude state (altitude.NA entries)
@@ -102,7 +123,8 @@ N_MAG = N_HOR + NH  #: held magnetometer sample (3), body axes
 N_MAG_AGE = N_MAG + 3  #: its age [s]
 N_PSI = N_MAG_AGE + 1  #: last (unwrapped) yaw [rad]
 N_PSI_OK = N_PSI + 1  #: 1.0 once N_PSI is set
-NNS = N_PSI_OK + 1  #: length of the nav state
+N_PEND = N_PSI_OK + 1  #: pending readings, one slot per kind (N_MEAS, layout MEAS_OFFSET)
+NNS = N_PEND + N_MEAS  #: length of the nav state
 
 NG_DCM = 0  #: DCM gains (dcm.NG)
 NG_ALT = NG_DCM + NG  #: altitude gains (altitude.NAG)
@@ -150,6 +172,24 @@ def new_nav_state() -> np.ndarray:
 
 
 @njit(cache=True)
+def nav_measure(ns: np.ndarray, kind: int, z: np.ndarray) -> None:
+    """Hand a reading of ``kind`` (``M_*``) to the estimator; consumed by the next
+    :func:`nav_imu`.  ``z`` holds up to ``MEAS_WIDTH[kind]`` entries (the rest: NaN)."""
+    o = N_PEND + MEAS_OFFSET[kind]
+    ns[o] = 1.0
+    for j in range(MEAS_WIDTH[kind]):
+        ns[o + 1 + j] = z[j] if j < z.shape[0] else math.nan
+
+
+@njit(cache=True)
+def nav_measure1(ns: np.ndarray, kind: int, z: float) -> None:
+    """:func:`nav_measure` for a one-entry reading (barometer, sonar)."""
+    o = N_PEND + MEAS_OFFSET[kind]
+    ns[o] = 1.0
+    ns[o + 1] = z
+
+
+@njit(cache=True)
 def nav_step(
     ns: np.ndarray,
     ng: np.ndarray,
@@ -166,13 +206,52 @@ def nav_step(
     new_gps: bool,
     x_hat: np.ndarray,
 ) -> None:
-    """One estimator step at the IMU rate; writes the estimate into ``x_hat`` (16,).
+    """:func:`nav_measure` for each reading flagged new, then :func:`nav_imu`.
 
-    ``new_*`` flag the readings taken since the previous call; the others are
-    ignored.  ``sonar`` is the slant range (NaN: no echo); ``gps`` (>= 2,) is the
-    local ENU fix (X, Y used), optionally followed (5 entries: X, Y, Z, Xd, Yd) by
-    the receiver's horizontal velocity (NaN: not reported).
+    ``sonar`` is the slant range (NaN: no echo); ``gps`` (>= 2,) is the local ENU fix
+    (X, Y used), optionally followed (5 entries: X, Y, Z, Xd, Yd) by the receiver's
+    horizontal velocity (NaN: not reported).
     """
+    if new_mag:
+        nav_measure(ns, M_MAG, mag_b)
+    if new_baro:
+        nav_measure1(ns, M_BARO, baro)
+    if new_sonar:
+        nav_measure1(ns, M_SONAR, sonar)
+    if new_gps:
+        nav_measure(ns, M_GPS, gps)
+    nav_imu(ns, ng, dt, gyro_b, accel_b, x_hat)
+
+
+@njit(cache=True)
+def nav_imu(
+    ns: np.ndarray,
+    ng: np.ndarray,
+    dt: float,
+    gyro_b: np.ndarray,
+    accel_b: np.ndarray,
+    x_hat: np.ndarray,
+) -> None:
+    """One estimator step at the IMU rate, consuming the pending readings by kind;
+    writes the estimate into ``x_hat`` (16,)."""
+    # take the pending readings (the queue is empty afterwards, even if the step returns
+    # early before alignment)
+    pend = ns[N_PEND:N_PEND + N_MEAS]
+    om = MEAS_OFFSET[M_MAG]
+    ob = MEAS_OFFSET[M_BARO]
+    oso = MEAS_OFFSET[M_SONAR]
+    og = MEAS_OFFSET[M_GPS]
+    new_mag = pend[om] != 0.0
+    new_baro = pend[ob] != 0.0
+    new_sonar = pend[oso] != 0.0
+    new_gps = pend[og] != 0.0
+    for k in range(len(MEAS_OFFSET)):
+        pend[MEAS_OFFSET[k]] = 0.0
+    mag_b = pend[om + 1:om + 4]
+    baro = pend[ob + 1]
+    sonar = pend[oso + 1]
+    gps = pend[og + 1:og + 6]
+
     dcm = ns[N_DCM:N_DCM + NS]
     alt = ns[N_ALT:N_ALT + NA]
     gd = ng[NG_DCM:NG_DCM + NG]
@@ -289,42 +368,31 @@ def _run_streams(ns, ng, t_imu, gyro, accel, t_mag, mag, t_baro, baro, t_sonar, 
     nc = t_ctrl.shape[0]
     x_hat = np.full(NX, np.nan)
     qbuf = np.zeros(4)
-    magv = np.zeros(3)
     gpsv = np.full(5, np.nan)
     has_vel = gps_vel.shape[0] == t_gps.shape[0] and gps_vel.shape[0] > 0
     dcm = ns[N_DCM:N_DCM + NS]
     t_prev = t_imu[0]
     for k in range(n):
         t = t_imu[k]
-        new_mag = False
+        # every reading up to this IMU sample is handed over (the latest of a kind wins)
         while im < t_mag.shape[0] and t_mag[im] <= t:
-            for j in range(3):
-                magv[j] = mag[im, j]
-            new_mag = True
+            nav_measure(ns, M_MAG, mag[im])
             im += 1
-        new_baro = False
-        bval = math.nan
         while ib < t_baro.shape[0] and t_baro[ib] <= t:
-            bval = baro[ib]
-            new_baro = True
+            nav_measure1(ns, M_BARO, baro[ib])
             ib += 1
-        new_sonar = False
-        sval = math.nan
         while i_s < t_sonar.shape[0] and t_sonar[i_s] <= t:
-            sval = sonar[i_s]
-            new_sonar = True
+            nav_measure1(ns, M_SONAR, sonar[i_s])
             i_s += 1
-        new_gps = False
         while ig < t_gps.shape[0] and t_gps[ig] <= t:
             for j in range(3):
                 gpsv[j] = gps[ig, j]
             if has_vel:
                 gpsv[3] = gps_vel[ig, 0]
                 gpsv[4] = gps_vel[ig, 1]
-            new_gps = True
+            nav_measure(ns, M_GPS, gpsv)
             ig += 1
-        nav_step(ns, ng, t - t_prev, gyro[k], accel[k], magv, new_mag, bval, new_baro, sval,
-                 new_sonar, gpsv, new_gps, x_hat)
+        nav_imu(ns, ng, t - t_prev, gyro[k], accel[k], x_hat)
         t_prev = t
         t_next = t_imu[k + 1] if k + 1 < n else math.inf
         # control ticks in [t, t_next) see the estimate of this IMU sample

@@ -1,4 +1,4 @@
-"""Compiled sensing stage of the simulator: sensors at their own rates -> ``nav_step``.
+"""Compiled sensing stage of the simulator: sensors at their own rates -> the estimator.
 
 Called by the simulation loops at every integration-step instant ``t`` (the loop
 knows the true state only there).  Each sensor ``s`` has a next due time; when
@@ -7,8 +7,10 @@ taken on the first step instant at or after its nominal time, as a polled
 sensor in a fixed-rate loop is: the average rate is exact, the spacing jitters
 by at most one step when the rate does not divide the step rate).  The
 gyro and accelerometer are read together at the gyro's rate (one IMU read);
-every IMU read runs one :func:`quadmanip.estimation.navigation.nav_step` with the
-slower readings taken since the previous IMU read flagged as new.  The
+each slower reading is handed to the estimator as it is taken
+(:func:`quadmanip.estimation.navigation.nav_measure`, by measurement kind), and every
+IMU read runs one :func:`~quadmanip.estimation.navigation.nav_imu`, which consumes
+them.  The
 estimate is kept in the state vector (``ST_XHAT``, layout of
 :mod:`quadmanip.state`) for the controller.
 
@@ -25,7 +27,7 @@ Flat layouts (named offsets below; never index by number):
     layouts), then the sample periods ``SP_PERIOD + s`` for ``s`` in
     :data:`SENSOR_ORDER` (the accelerometer's period is the gyro's).
 ``st``
-    next due times, reading counts, pending new-reading flags, last IMU time,
+    next due times, reading counts, last IMU time,
     sensor states (gyro and accelerometer biases, barometer drift), the latest
     readings, the estimate ``x_hat`` (16), the nav state, and last the GPS delay
     line (variable length).
@@ -38,7 +40,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ..estimation.navigation import NNS, nav_step
+from ..estimation.navigation import M_BARO, M_GPS, M_MAG, M_SONAR, NNS, nav_imu, nav_measure
 from ..sensors.models import (
     accel_sample,
     baro_sample,
@@ -72,8 +74,7 @@ SP_SIZE = SP_LINE_LEN + 1
 # ---------------------------------------------------------------- state layout
 ST_NEXT = 0  #: + sensor: next due time [s]
 ST_COUNT = ST_NEXT + N_SENSORS  #: + sensor: readings taken (= next noise row)
-ST_PENDING = ST_COUNT + N_SENSORS  #: + sensor: 1.0 if read since the last IMU read
-ST_T_IMU = ST_PENDING + N_SENSORS  #: time of the last IMU read [s] (NaN: none yet)
+ST_T_IMU = ST_COUNT + N_SENSORS  #: time of the last IMU read [s] (NaN: none yet)
 ST_GYRO_S = ST_T_IMU + 1  #: gyro state (bias)
 ST_ACCEL_S = ST_GYRO_S + NGYS  #: accelerometer state (bias)
 ST_BARO_S = ST_ACCEL_S + NACS  #: barometer state (drift)
@@ -151,7 +152,7 @@ def sense_step(t, q, v, vdot, spec, st, noise, rec, ng):
             r[0] = t
             for i in range(3):
                 r[1 + i] = st[ST_MAG + i]
-            st[ST_PENDING + S_MAG] = 1.0
+            nav_measure(st[ST_NAV:ST_NAV + NNS], M_MAG, st[ST_MAG:ST_MAG + 3])
         _advance(st, spec, S_MAG, t)
     if _due(st, S_BARO, t):
         j = int(st[ST_COUNT + S_BARO])
@@ -160,7 +161,7 @@ def sense_step(t, q, v, vdot, spec, st, noise, rec, ng):
                                       noise[S_BARO][j])
             rec[REC_BARO][j, 0] = t
             rec[REC_BARO][j, 1] = st[ST_BARO]
-            st[ST_PENDING + S_BARO] = 1.0
+            nav_measure(st[ST_NAV:ST_NAV + NNS], M_BARO, st[ST_BARO:ST_BARO + 1])
         _advance(st, spec, S_BARO, t)
     if _due(st, S_SONAR, t):
         j = int(st[ST_COUNT + S_SONAR])
@@ -168,7 +169,7 @@ def sense_step(t, q, v, vdot, spec, st, noise, rec, ng):
             st[ST_SONAR] = sonar_sample(q, spec[SP_SONAR:SP_GPS], noise[S_SONAR][j])
             rec[REC_SONAR][j, 0] = t
             rec[REC_SONAR][j, 1] = st[ST_SONAR]
-            st[ST_PENDING + S_SONAR] = 1.0
+            nav_measure(st[ST_NAV:ST_NAV + NNS], M_SONAR, st[ST_SONAR:ST_SONAR + 1])
         _advance(st, spec, S_SONAR, t)
     if _due(st, S_GPS, t):
         j = int(st[ST_COUNT + S_GPS])
@@ -192,7 +193,7 @@ def sense_step(t, q, v, vdot, spec, st, noise, rec, ng):
             r[0] = t
             for i in range(5):
                 r[1 + i] = fix[i]
-            st[ST_PENDING + S_GPS] = 1.0
+            nav_measure(st[ST_NAV:ST_NAV + NNS], M_GPS, fix)
         _advance(st, spec, S_GPS, t)
     if not imu_due(st, t):
         return False
@@ -211,13 +212,9 @@ def sense_step(t, q, v, vdot, spec, st, noise, rec, ng):
         r[4 + i] = st[ST_ACCEL + i]
     dt = 0.0 if math.isnan(st[ST_T_IMU]) else t - st[ST_T_IMU]
     st[ST_T_IMU] = t
-    nav_step(st[ST_NAV:ST_NAV + NNS], ng, dt, st[ST_GYRO:ST_GYRO + 3], st[ST_ACCEL:ST_ACCEL + 3],
-             st[ST_MAG:ST_MAG + 3], st[ST_PENDING + S_MAG] != 0.0, st[ST_BARO],
-             st[ST_PENDING + S_BARO] != 0.0, st[ST_SONAR], st[ST_PENDING + S_SONAR] != 0.0,
-             st[ST_GPS_FIX:ST_GPS_FIX + 5], st[ST_PENDING + S_GPS] != 0.0,
-             st[ST_XHAT:ST_XHAT + NX])
-    for s in range(2, N_SENSORS):
-        st[ST_PENDING + s] = 0.0
+    # the readings handed over since the last IMU read are consumed here, by kind
+    nav_imu(st[ST_NAV:ST_NAV + NNS], ng, dt, st[ST_GYRO:ST_GYRO + 3], st[ST_ACCEL:ST_ACCEL + 3],
+            st[ST_XHAT:ST_XHAT + NX])
     st[ST_COUNT + S_ACCEL] += 1.0
     _advance(st, spec, S_GYRO, t)
     return True
