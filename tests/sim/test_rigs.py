@@ -72,6 +72,19 @@ def test_the_constrained_plant_moves_only_about_its_axis(rig_runs, name):
     assert np.allclose(np.linalg.norm(st.accel, axis=1), 9.80665, atol=0.5)
 
 
+def test_robust_preset_holds_the_yaw_rig_band():
+    """The flight default on the yaw rig: before rest needed the bias-corrected rate below
+    rest_rate_limit, the rig's creep after a step was learned as bias and the controller
+    followed it (band 0.63 deg peak to peak, true mean -2.5 deg; docs/estimation.md)."""
+    sc = load_scenario("rig_yaw")
+    r = simulate(sc.model_copy(update={"estimator_gains": {"attitude": {"preset": "robust"}}}))
+    assert r.status == "completed", r.message
+    s = r.summary()
+    # measured (seed 3): 0.14 deg peak to peak, true mean +0.4 deg
+    assert s["band_est_deg"]["peak_to_peak"] < 0.3
+    assert abs(s["band_true_deg"]["mean"]) < 1.0
+
+
 def test_roll_and_pitch_steps_follow_the_lightly_damped_design(rig_runs):
     """Table PIDparquad: s^3 + Kd s^2 + Kp s + Ki with Kd = 1, Kp = 100 -> zeta ~ 0.05:
     a large overshoot that rings out (measured 83-89 %, 5 % settling in 7-9 s)."""

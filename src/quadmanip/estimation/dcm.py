@@ -135,8 +135,8 @@ NG = 28  #: length of the gains vector
 
 
 #: The robust preset's tuned gains (``tools/tune_attitude.py``; ``docs/estimation.md``).
-ROBUST_TUNED: dict[str, float] = {"kp_rp": 0.43, "ki_rp": 1e-4, "kp_yaw": 0.069, "tau_acc": 3.0,
-                                  "bias_motion_limit": math.radians(0.06)}
+ROBUST_TUNED: dict[str, float] = {"kp_rp": 0.46, "ki_rp": 1e-4, "kp_yaw": 0.067, "tau_acc": 3.0,
+                                  "bias_motion_limit": math.radians(0.022)}
 
 #: Gains of each preset that differ from the field defaults (which are the robust
 #: preset's).  ``thesis``: the DCM as first built for the thesis (Premerlani & Bizard with

@@ -39,6 +39,7 @@ from .specs import (
     SensorSuite,
     SonarSpec,
 )
+from .table import SENSOR_ORDER as TABLE_ORDER
 
 __all__ = [
     "Accelerometer",
@@ -54,8 +55,9 @@ __all__ = [
     "simulate_sensors",
 ]
 
-#: Order in which :func:`simulate_sensors` spawns one child Generator per sensor.
-SENSOR_ORDER: tuple[str, ...] = ("gyro", "accel", "mag", "baro", "sonar", "gps")
+#: Order in which :func:`simulate_sensors` spawns one child Generator per sensor (the
+#: sensor table's, :data:`quadmanip.sensors.table.SENSORS`).
+SENSOR_ORDER: tuple[str, ...] = TABLE_ORDER
 
 
 def draw_noise(rng: np.random.Generator, n: int, width: int) -> np.ndarray:

@@ -52,12 +52,13 @@ from ..sensors.models import (
     sonar_sample,
 )
 from ..sensors.specs import GP_LATENCY, GP_NOISE, NAC, NACS, NBA, NBAS, NGP, NGY, NGYS, NMG, NSO
+from ..sensors.table import N_SENSORS, SENSOR_ORDER
 from ..state import ITH1, ITH2, IX, IY, NX, XV
 
-#: Sensor order (also the order of the noise and count arrays).
-SENSOR_ORDER: tuple[str, ...] = ("gyro", "accel", "mag", "baro", "sonar", "gps")
-S_GYRO, S_ACCEL, S_MAG, S_BARO, S_SONAR, S_GPS = range(6)
-N_SENSORS = 6
+#: Sensor order (also the order of the noise and count arrays): the sensor table's
+#: (:data:`quadmanip.sensors.table.SENSORS`).
+S_GYRO, S_ACCEL, S_MAG, S_BARO, S_SONAR, S_GPS = (SENSOR_ORDER.index(n) for n in (
+    "gyro", "accel", "mag", "baro", "sonar", "gps"))
 
 # ---------------------------------------------------------------- spec layout
 SP_GYRO = 0

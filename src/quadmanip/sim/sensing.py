@@ -22,13 +22,18 @@ from ..errors import InputError
 from ..estimation import NavGains
 from ..sensors import SensorStreams, SensorSuite, draw_noise
 from ..sensors.models import gps_state
-from ..sensors.specs import AC_NOISE, BA_NOISE, GP_NOISE, GY_NOISE, MG_NOISE, SO_NOISE
+from ..sensors.table import SENSORS
 from ..state import NX
 from . import _sensing as K
 
 __all__ = ["Sensing", "build_sensing"]
 
-_NOISE_WIDTH = (GY_NOISE, AC_NOISE, MG_NOISE, BA_NOISE, SO_NOISE, GP_NOISE + K.GPS_VEL_NOISE)
+#: standard normals per reading, per sensor of the table (the GPS's velocity noise after
+#: its position noise)
+_NOISE_WIDTH = tuple(k.noise + (K.GPS_VEL_NOISE if k.name == "gps" else 0) for k in SENSORS)
+#: where each sensor's turn-on state lives in the sensing state (rows with has_state)
+_STATE_SLOT = {"gyro": (K.ST_GYRO_S, K.ST_ACCEL_S), "accel": (K.ST_ACCEL_S, K.ST_BARO_S),
+               "baro": (K.ST_BARO_S, K.ST_GYRO)}
 
 
 @dataclass
@@ -103,8 +108,9 @@ def build_sensing(suite: SensorSuite, seed: int, duration: float, step: float,
         from the gyro's (they are read together).
     """
     gains = gains if gains is not None else NavGains()
-    rates = (suite.gyro.rate_hz, suite.gyro.rate_hz, suite.mag.rate_hz, suite.baro.rate_hz,
-             suite.sonar.rate_hz, suite.gps.rate_hz)
+    # the accelerometer is read with the gyro (one IMU read), at the gyro's rate
+    rates = tuple(getattr(suite, "gyro" if k.name == "accel" else k.name).rate_hz
+                  for k in SENSORS)
     if enabled:
         if abs(suite.accel.rate_hz - suite.gyro.rate_hz) > 1e-9 * suite.gyro.rate_hz:
             raise InputError(f"sensors.accel.rate_hz = {suite.accel.rate_hz:g} Hz: must equal "
@@ -146,17 +152,17 @@ def build_sensing(suite: SensorSuite, seed: int, duration: float, step: float,
     gens = dict(zip(K.SENSOR_ORDER, np.random.default_rng(seed).spawn(len(K.SENSOR_ORDER)),
                     strict=True))
     n = [int(math.floor((duration + t_pre) * r + 1e-9)) + 2 if enabled else 0 for r in rates]
-    st[K.ST_GYRO_S:K.ST_GYRO_S + 3] = suite.gyro.initial_state(gens["gyro"])
-    noise = [draw_noise(gens["gyro"], n[0], GY_NOISE)]
-    st[K.ST_ACCEL_S:K.ST_ACCEL_S + 3] = suite.accel.initial_state(gens["accel"])
-    noise.append(draw_noise(gens["accel"], n[1], AC_NOISE))
-    noise.append(draw_noise(gens["mag"], n[2], MG_NOISE))
-    st[K.ST_BARO_S:K.ST_BARO_S + 1] = suite.baro.initial_state(gens["baro"])
-    noise.append(draw_noise(gens["baro"], n[3], BA_NOISE))
-    noise.append(draw_noise(gens["sonar"], n[4], SO_NOISE))
-    gp = draw_noise(gens["gps"], n[5], GP_NOISE)
-    gv = draw_noise(gens["gps"], n[5], K.GPS_VEL_NOISE)
-    noise.append(np.ascontiguousarray(np.hstack([gp, gv])))
+    # each sensor's child Generator draws its turn-on state first, then all its noise
+    noise = []
+    for k, m in zip(SENSORS, n, strict=True):
+        gen = gens[k.name]
+        if k.has_state:
+            a, b = _STATE_SLOT[k.name]
+            st[a:b] = getattr(suite, k.name).initial_state(gen)
+        z = draw_noise(gen, m, k.noise)
+        if k.name == "gps":
+            z = np.ascontiguousarray(np.hstack([z, draw_noise(gen, m, K.GPS_VEL_NOISE)]))
+        noise.append(z)
     assert tuple(a.shape[1] for a in noise) == _NOISE_WIDTH
     rec_rows = (n[0], n[2], n[3], n[4], n[5])
     rec = tuple(np.full((m, w), np.nan) for m, w in zip(rec_rows, K.REC_WIDTH, strict=True))
