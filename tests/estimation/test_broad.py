@@ -32,13 +32,13 @@ needs_broad = pytest.mark.skipif(not BROAD.is_dir(),
 # defaults) measured 1.39, 3.04, 4.97, 40.58, 1.82, 4.84, 11.13, 8.22.
 MEASURED = {
     "02_undisturbed_slow_rotation_B": (1.39, 1.01),  # (robust, VQF 9D)
-    "07_undisturbed_fast_rotation_B": (1.88, 1.71),
-    "10_undisturbed_slow_translation_A": (1.43, 2.09),
-    "15_undisturbed_fast_translation_A": (2.37, 2.80),
-    "24_disturbed_tapping_A": (1.59, 1.16),
-    "27_disturbed_phone_vibration_B": (6.69, 6.41),
-    "28_disturbed_stationary_magnet_A": (1.87, 2.38),
-    "32_disturbed_attached_magnet_1cm": (1.86, 1.71),
+    "07_undisturbed_fast_rotation_B": (1.87, 1.71),
+    "10_undisturbed_slow_translation_A": (1.45, 2.09),
+    "15_undisturbed_fast_translation_A": (2.34, 2.80),
+    "24_disturbed_tapping_A": (1.50, 1.16),
+    "27_disturbed_phone_vibration_B": (6.70, 6.41),
+    "28_disturbed_stationary_magnet_A": (1.84, 2.38),
+    "32_disturbed_attached_magnet_1cm": (1.87, 1.71),
 }
 BOUND = {k: min(r + 0.1, v + 0.5) for k, (r, v) in MEASURED.items()}
 

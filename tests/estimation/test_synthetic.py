@@ -79,7 +79,7 @@ def test_datasheet_noise_recovers_the_attitude(truth, seed, preset):
     # residual bias (10 mg per axis ~ 0.6 deg of tilt) dominates, the ITG3205's turn-on
     # bias is absorbed by the integrators.  The robust preset (the default) learns the
     # bias at rest, and this motion never rests: it keeps the turn-on z bias as a heading
-    # error b_z / kp_yaw, measured 0.49-0.81 deg rms, max 0.74-1.27 (docs/estimation.md;
+    # error b_z / kp_yaw, measured 0.50-0.83 deg rms, max 0.76-1.31 (docs/estimation.md;
     # in flight the 10 s on the pad is the rest)
     assert rms < (0.8 if preset == "thesis" else 1.0)
     assert tot[late].max() < (1.5 if preset == "thesis" else 1.6)
