@@ -1,6 +1,6 @@
 """X, Y from GPS: a Kalman filter per axis, and the GPS-aided attitude reference.
 
-Part of the full estimator (:func:`quadmanip.estimation.navigation.nav_step`, which
+Part of the full estimator (:func:`quadmanip.estimation.navigation.nav_imu`, which
 calls :func:`hor_aid_reference` before the attitude step and :func:`hor_step` after it);
 the decisions are in ``docs/estimation.md`` ("X, Y: Kalman filter with GPS velocity",
 "GPS-aided attitude").  Per axis the state is ``(x, v, b)`` -- position, velocity and
