@@ -15,7 +15,6 @@ child Generator per sensor (see :func:`draw_noise`).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
 
@@ -24,6 +23,7 @@ import numpy as np
 from ..errors import InputError
 from ..state import IPHI, IPSI, IX, IZ, NQ, NV
 from . import models as m
+from .schedule import sample_times
 from .specs import (
     AC_NOISE,
     BA_NOISE,
@@ -224,14 +224,6 @@ class SensorStreams:
     t_gps: np.ndarray
     gps: np.ndarray
     gps_vel: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
-
-
-def sample_times(t0: float, t1: float, rate_hz: float) -> np.ndarray:
-    """Sample instants ``t0 + k / rate`` within ``[t0, t1]``."""
-    if not (rate_hz > 0 and math.isfinite(rate_hz)):
-        raise InputError(f"rate_hz={rate_hz}: must be a finite rate > 0")
-    n = int(math.floor((t1 - t0) * rate_hz + 1e-9)) + 1
-    return t0 + np.arange(max(n, 0)) / rate_hz
 
 
 def _interp_rows(t: np.ndarray, x: np.ndarray, ts: np.ndarray) -> np.ndarray:

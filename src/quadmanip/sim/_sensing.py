@@ -24,7 +24,7 @@ Flat layouts (named offsets below; never index by number):
 
 ``spec``
     the six sensors' spec arrays (``SP_*`` offsets, the ``quadmanip.sensors.specs``
-    layouts), then the sample periods ``SP_PERIOD + s`` for ``s`` in
+    layouts), then the sample rates ``SP_RATE + s`` for ``s`` in
     :data:`SENSOR_ORDER` (the accelerometer's period is the gyro's).
 ``st``
     next due times, reading counts, last IMU time,
@@ -51,6 +51,7 @@ from ..sensors.models import (
     mag_sample,
     sonar_sample,
 )
+from ..sensors.schedule import is_due, nominal_time
 from ..sensors.specs import GP_LATENCY, GP_NOISE, NAC, NACS, NBA, NBAS, NGP, NGY, NGYS, NMG, NSO
 from ..sensors.table import N_SENSORS, SENSOR_ORDER
 from ..state import ITH1, ITH2, IX, IY, NX, XV
@@ -67,15 +68,16 @@ SP_MAG = SP_ACCEL + NAC
 SP_BARO = SP_MAG + NMG
 SP_SONAR = SP_BARO + NBA
 SP_GPS = SP_SONAR + NSO
-SP_PERIOD = SP_GPS + NGP  #: + sensor index: sample period [s]
-SP_GPS_VEL_SIGMA = SP_PERIOD + N_SENSORS  #: GPS velocity noise std [m/s] (< 0: no velocity)
+SP_RATE = SP_GPS + NGP  #: + sensor index: sample rate [Hz] (sensors.schedule)
+SP_GPS_VEL_SIGMA = SP_RATE + N_SENSORS  #: GPS velocity noise std [m/s] (< 0: no velocity)
 SP_LINE_LEN = SP_GPS_VEL_SIGMA + 1  #: length of each GPS delay line in ``st``
 SP_SIZE = SP_LINE_LEN + 1
 
 # ---------------------------------------------------------------- state layout
 ST_NEXT = 0  #: + sensor: next due time [s]
 ST_COUNT = ST_NEXT + N_SENSORS  #: + sensor: readings taken (= next noise row)
-ST_T_IMU = ST_COUNT + N_SENSORS  #: time of the last IMU read [s] (NaN: none yet)
+ST_T0 = ST_COUNT + N_SENSORS  #: origin of the schedule (reading 0 of every sensor) [s]
+ST_T_IMU = ST_T0 + 1  #: time of the last IMU read [s] (NaN: none yet)
 ST_GYRO_S = ST_T_IMU + 1  #: gyro state (bias)
 ST_ACCEL_S = ST_GYRO_S + NGYS  #: accelerometer state (bias)
 ST_BARO_S = ST_ACCEL_S + NACS  #: barometer state (drift)
@@ -103,22 +105,24 @@ GPS_VEL_NOISE = 2
 @njit(cache=True)
 def imu_due(st, t):
     """True when the IMU is read at step instant ``t``."""
-    return t >= st[ST_NEXT + S_GYRO] - 1e-9 * (1.0 + abs(t))
+    return is_due(t, st[ST_NEXT + S_GYRO])
 
 
 @njit(cache=True)
 def _due(st, s, t):
-    return t >= st[ST_NEXT + s] - 1e-9 * (1.0 + abs(t))
+    return is_due(t, st[ST_NEXT + s])
 
 
 @njit(cache=True)
 def _advance(st, spec, s, t):
-    """Count reading ``s`` and schedule the next one (nominal times k / rate)."""
+    """Count reading ``s`` and schedule the next one at its nominal instant
+    ``t0 + k / rate`` (:mod:`quadmanip.sensors.schedule`, as ``simulate_sensors``)."""
     st[ST_COUNT + s] += 1.0
-    st[ST_NEXT + s] += spec[SP_PERIOD + s]
+    st[ST_NEXT + s] = nominal_time(st[ST_T0], st[ST_COUNT + s], spec[SP_RATE + s])
     # a step longer than the period would read several at once: refused by the builder
-    if st[ST_NEXT + s] <= t:
-        st[ST_NEXT + s] = t + spec[SP_PERIOD + s]
+    while st[ST_NEXT + s] <= t:
+        st[ST_COUNT + s] += 1.0
+        st[ST_NEXT + s] = nominal_time(st[ST_T0], st[ST_COUNT + s], spec[SP_RATE + s])
 
 
 @njit(cache=True)
@@ -177,7 +181,7 @@ def sense_step(t, q, v, vdot, spec, st, noise, rec, ng):
         if j < noise[S_GPS].shape[0]:
             nz = noise[S_GPS][j]
             fix = st[ST_GPS_FIX:ST_GPS_FIX + 5]
-            ok = gps_sample(pline, spec[SP_GPS:SP_PERIOD], t, nz, fix[:3])
+            ok = gps_sample(pline, spec[SP_GPS:SP_RATE], t, nz, fix[:3])
             if not ok:
                 for i in range(5):
                     fix[i] = math.nan

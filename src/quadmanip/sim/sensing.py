@@ -126,14 +126,15 @@ def build_sensing(suite: SensorSuite, seed: int, duration: float, step: float,
     spec[K.SP_MAG:K.SP_BARO] = suite.mag.to_array()
     spec[K.SP_BARO:K.SP_SONAR] = suite.baro.to_array()
     spec[K.SP_SONAR:K.SP_GPS] = suite.sonar.to_array()
-    spec[K.SP_GPS:K.SP_PERIOD] = suite.gps.to_array()
+    spec[K.SP_GPS:K.SP_RATE] = suite.gps.to_array()
     for i, r in enumerate(rates):
-        spec[K.SP_PERIOD + i] = 1.0 / r
+        spec[K.SP_RATE + i] = r
     spec[K.SP_GPS_VEL_SIGMA] = suite.gps.velocity_sigma if suite.gps.velocity else -1.0
     spec[K.SP_LINE_LEN] = line.size
 
     st = np.zeros(K.ST_GPS_LINE + 2 * line.size)
-    st[K.ST_NEXT:K.ST_NEXT + K.N_SENSORS] = -t_pre
+    st[K.ST_T0] = -t_pre
+    st[K.ST_NEXT:K.ST_NEXT + K.N_SENSORS] = -t_pre  # reading 0 of every sensor is due at t0
     for name in disabled:
         if name not in K.SENSOR_ORDER[2:]:
             raise InputError(f"sensors.disabled: {name!r}; allowed: "
