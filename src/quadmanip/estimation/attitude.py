@@ -31,9 +31,9 @@ from .dcm import (
     W_GAINS,
     W_Q,
     W_STATE,
-    dcm_filter_step,
     dcm_quaternion,
     dcm_run,
+    filter_step_kernel,
     make_gains,
     new_state,
 )
@@ -178,6 +178,7 @@ class AttitudeFilter:
 
     def __init__(self, **gains: Any) -> None:
         self.gains = make_gains(**gains)
+        self._step = filter_step_kernel()
         self._work = np.zeros(NW)
         self._work[W_STATE:W_STATE + NS] = new_state()
         self._work[W_GAINS:W_GAINS + NG] = self.gains.to_array()
@@ -199,8 +200,8 @@ class AttitudeFilter:
         # the per-sample cost from Python is the call itself (docs/estimation.md, "Cost
         # from Python"): one compiled call, no numpy before it, ``if code`` on the int
         try:
-            code = dcm_filter_step(self._work, gyro, accel,
-                                   self._no_mag if mag is None else mag, dt)
+            code = self._step(self._work, gyro, accel, self._no_mag if mag is None else mag,
+                              dt)
         except TypeError:  # not float64 C vectors (lists, float32, 2-D, ...): convert
             code = self._update_converted(gyro, accel, mag, dt)
         if code:
@@ -218,7 +219,7 @@ class AttitudeFilter:
             step = float(dt)
         except (TypeError, ValueError):
             raise InputError(f"dt={dt!r}: expected a finite step >= 0 s") from None
-        return int(dcm_filter_step(self._work, gy, ac, mg, step))
+        return int(self._step(self._work, gy, ac, mg, step))
 
     @staticmethod
     def _message(code: int, gyro: Any, accel: Any, mag: Any, dt: Any) -> str:

@@ -52,6 +52,7 @@ simulator's compiled loop can call :func:`dcm_update` directly;
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import Any, Literal
 
@@ -1031,7 +1032,11 @@ STEP_BAD_MAG = 3  #: mag not of length 3 or infinite
 STEP_BAD_DT = 4  #: dt negative or not finite
 
 
-@njit("int64(float64[::1], float64[::1], float64[::1], float64[::1], float64)", cache=True)
+#: the one signature of :func:`dcm_filter_step` (see :func:`filter_step_kernel`)
+STEP_SIGNATURE = "int64(float64[::1], float64[::1], float64[::1], float64[::1], float64)"
+
+
+@njit(cache=True)  # compiled at the first filter, not at import (issue 9: cold start)
 def dcm_filter_step(work: np.ndarray, gyro_b: np.ndarray, accel_b: np.ndarray,
                     mag_b: np.ndarray, dt: float) -> int:
     """Check one sample, run :func:`dcm_update`, write the quaternion: one compiled call.
@@ -1065,3 +1070,16 @@ def dcm_filter_step(work: np.ndarray, gyro_b: np.ndarray, accel_b: np.ndarray,
     dcm_update(state, work[W_GAINS:W_GAINS + NG], gyro_b, accel_b, mag_b, True, dt)
     dcm_quaternion(state, work[W_Q:W_Q + 4])
     return STEP_OK
+
+
+@functools.cache
+def filter_step_kernel() -> Any:
+    """:func:`dcm_filter_step` compiled (or loaded from the cache) for
+    :data:`STEP_SIGNATURE` only, its further compilation disabled: an argument of any
+    other type (a list, float32, a strided view) then raises ``TypeError`` at the call,
+    which :class:`~quadmanip.estimation.attitude.AttitudeFilter` answers by converting,
+    instead of compiling a new specialisation of the whole filter mid-run.  Called by
+    the first filter built, not at import (cold start, issue 9)."""
+    dcm_filter_step.compile(STEP_SIGNATURE)
+    dcm_filter_step.disable_compile()
+    return dcm_filter_step
