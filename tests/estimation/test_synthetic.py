@@ -93,7 +93,7 @@ def test_estimate_attitude_on_simulated_imu_matches_run_estimator(truth):
     t, q, v, vd = truth
     s = simulate_sensors(t, q, v, vd, SensorSuite().noiseless(), rng=np.random.default_rng(0))
     no_mag = s.__class__(**{**s.__dict__, "t_mag": s.t_mag[:0], "mag": s.mag[:0]})
-    for preset in ("robust", "thesis"):  # estimate_attitude's default, the flight default
+    for preset in ("robust", "thesis"):  # the default (also in flight) and the thesis DCM
         q1 = estimate_attitude(s.t_imu, s.gyro, s.accel, preset=preset)
         out = run_estimator(no_mag, gains=NavGains(attitude=DcmGains(preset=preset)))
         np.testing.assert_allclose(out.quaternion, q1, atol=1e-12)
