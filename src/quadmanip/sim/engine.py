@@ -27,6 +27,7 @@ from ..control.attitude import AttitudeController
 from ..control.external import ExternalController
 from ..params import SystemParams
 from ..params.layout import params_array
+from ..sensors.table import SENSOR_ORDER
 from ..signals import (
     C_SIZE,
     G_POS,
@@ -51,7 +52,8 @@ from ._log import (
     ee_position_error,
     full_table,
 )
-from .columns import COL
+from ._sensing import S_ACCEL
+from .columns import COL, SENSOR_COUNT_NAMES
 from .envelope import Envelope, lost_radius
 from .plants import PLANT_KINDS, plant_constants, plant_id
 from .references import reference_id
@@ -62,6 +64,10 @@ from .sensing import build_sensing
 from .summary import EventWindow, HoldWindow
 
 __all__ = ["Engine", "prepare"]
+
+#: The sensors the log counts, in the order of its count columns (all but the
+#: accelerometer, read with the gyro: ``sim._log``).
+COUNTED_SENSORS: tuple[str, ...] = tuple(n for i, n in enumerate(SENSOR_ORDER) if i != S_ACCEL)
 
 
 @dataclass
@@ -338,6 +344,7 @@ class Engine:
             status = "diverged"
         log, full = assemble(self._full[:n_keep], self._stored, self.every, self.Tc,
                              self._p_true, self._has_arm)
+        sensor_counts: dict[str, int] | None = None
         if self._has_arm and not sc.is_rig:  # the envelope, over the full-rate EE error
             verdict = Envelope(lost_radius(sc.sim.lost_radius, sc.estimator), sc.sim.lost_time,
                                self.Tc, self.params).update(full, 0, full.shape[0])
@@ -346,7 +353,17 @@ class Engine:
                 same = full is log
                 log = log[log[:, COL["t"]] <= verdict.t + 1e-9 * self.Tc].copy()
                 full = log if same else full[:verdict.k + 1].copy()
+                if self.sensing is not None:
+                    # the readings of the kept samples, not of however far the loop ran
+                    # past the verdict (simulate() stops at the next chunk, a batch at
+                    # the mission's end): the same figure whoever flew it
+                    counts = self.sensing.counts()
+                    last = log[-1]
+                    for name, col in zip(COUNTED_SENSORS, SENSOR_COUNT_NAMES, strict=True):
+                        counts[name] = int(last[COL[col]])
+                    counts["accel"] = counts["gyro"]  # read with the gyro
+                    sensor_counts = counts
         wall = time.perf_counter() - self._t_start
         return SimResult(status, msg, log, sc, self.params, self.plan, wall,  # type: ignore[arg-type]
                          self.events, self.holds, self.sensing,
-                         None if full is log else full)
+                         None if full is log else full, sensor_counts)

@@ -65,6 +65,10 @@ class SimResult:
     holds: list[HoldWindow] = field(default_factory=list)
     sensing: Sensing | None = None
     full_log: np.ndarray | None = None
+    #: Readings per sensor up to the run's end when it ended before the loop did (a run
+    #: judged lost: the readings of its kept samples, from the log's count columns);
+    #: None: the sensing state's counts.
+    sensor_counts: dict[str, int] | None = None
 
     def sensor_streams(self) -> Any:
         """The sensor readings of the run (:class:`~quadmanip.sensors.SensorStreams`);
@@ -134,7 +138,8 @@ class SimResult:
             "step_s": sc.sim.step, "estimator": sc.estimator}
         if self.sensing is not None:
             out["sensor_seed"] = sc.sensors.seed
-            out["sensor_readings"] = self.sensing.counts()
+            out["sensor_readings"] = (self.sensor_counts if self.sensor_counts is not None
+                                      else self.sensing.counts())
         return out
 
     def to_csv(self, path: str | Path) -> None:
