@@ -15,6 +15,7 @@ from rich.table import Table
 from ..atomic import atomic_folder, check_output, provenance, short_name
 from ..control import CONTROLLERS
 from ..errors import EXIT_DIVERGED, QuadmanipError
+from ..estimation.registry import ESTIMATORS
 from ..params import NAMED_SETS
 from ..sim import BUILTIN_SCENARIOS, Scenario, SimResult, simulate
 from ..sim.compare import comparison_markdown
@@ -49,7 +50,7 @@ class _LazyProgress:
             self.bar.stop()
 
 
-_ESTIMATORS = ("none", "dcm")
+_ESTIMATORS = ESTIMATORS  # the registry's names (quadmanip.estimation.registry)
 
 
 def _inputs(scenario_src: str, sc: Scenario) -> list[Path]:

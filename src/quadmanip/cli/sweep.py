@@ -13,6 +13,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 
 from ..atomic import write_text
 from ..errors import InputError
+from ..estimation.registry import check_estimator
 
 console = Console(soft_wrap=True)
 
@@ -98,8 +99,8 @@ def sweep_cmd(
     if controller is not None and controller not in CONTROLLERS:
         raise InputError(f"--controller {controller!r}: allowed values are "
                          f"{', '.join(CONTROLLERS)}")
-    if estimator is not None and estimator not in ("none", "dcm"):
-        raise InputError(f"--estimator {estimator!r}: allowed values are none, dcm")
+    if estimator is not None:
+        check_estimator(estimator)
     if timeseries is not None and timeseries < 1:
         raise InputError(f"--timeseries {timeseries}: must be >= 1 (every N-th logged sample)")
     if workers < 1:

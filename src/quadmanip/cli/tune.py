@@ -16,6 +16,7 @@ from rich.markup import escape
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
 from ..errors import InputError
+from ..estimation.registry import check_estimator
 
 console = Console(soft_wrap=True)
 
@@ -65,8 +66,7 @@ def tune_cmd(
     if controller not in _TUNABLE:
         raise InputError(f"--controller {controller!r}: allowed values are "
                          f"{', '.join(_TUNABLE)}")
-    if estimator not in ("none", "dcm"):
-        raise InputError(f"--estimator {estimator!r}: allowed values are none, dcm")
+    check_estimator(estimator)
     _check("missions", missions, 1)
     _check("held-out", held_out, 1)
     _check("seed", seed, 0)
@@ -152,8 +152,7 @@ def envelope_cmd(
     if controller not in CONTROLLERS:
         raise InputError(f"--controller {controller!r}: allowed values are "
                          f"{', '.join(CONTROLLERS)}")
-    if estimator not in ("none", "dcm"):
-        raise InputError(f"--estimator {estimator!r}: allowed values are none, dcm")
+    check_estimator(estimator)
     _check("workers", workers, 1, max(1, os.cpu_count() or 1))
 
     def floats(name: str, text: str) -> list[float]:

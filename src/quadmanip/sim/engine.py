@@ -25,6 +25,7 @@ from ..allocation import ROTOR_MODELS, OmegaMixer
 from ..control import CompiledController, make_controller
 from ..control.attitude import AttitudeController
 from ..control.external import ExternalController
+from ..estimation.registry import estimator_kind
 from ..params import SystemParams
 from ..params.layout import params_array
 from ..signals import (
@@ -197,7 +198,7 @@ class Engine:
             mem[LM_U + UT] = (params.total_mass * params.environment.g
                               / max(0.1, np.cos(x[IPHI]) * np.cos(x[ITHETA])))
         self.mem = mem
-        est_on = sc.estimator == "dcm"
+        est_on = estimator_kind(sc.estimator).uses_sensors
         sensing = build_sensing(sc.sensors.suite(), sc.sensors.seed, sc.duration, sim.step,
                                 sc.nav_gains(), enabled=est_on, disabled=sc.sensors.disabled,
                                 preflight=sc.sensors.preflight, x0=x)

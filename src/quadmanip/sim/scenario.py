@@ -54,6 +54,7 @@ from .._validate import parse_toml, read_text, validation_message
 from ..allocation import ROTOR_MODELS
 from ..control.registry import MISSION_CONTROLLERS as _CONTROLLER_NAMES
 from ..errors import InputError, QuadmanipWarning
+from ..estimation.registry import ESTIMATOR_KINDS, ESTIMATORS
 from ..params import NAMED_SETS, SystemParams, load_params, with_overrides
 from ..sensors import (
     AccelSpec,
@@ -264,9 +265,8 @@ class Scenario(BaseModel):
     sim: SimSpec = Field(default_factory=SimSpec)
     gains: dict[str, Any] = Field(default_factory=dict,
                                   description="overrides of the controller's gains record")
-    estimator: Literal["none", "dcm"] = Field(
-        "none", description='"none": controllers get the true state; "dcm": the estimate '
-                            "from the simulated sensors")
+    estimator: Literal[ESTIMATORS] = Field(  # type: ignore[valid-type]
+        "none", description="; ".join(f'"{k.name}": {k.description}' for k in ESTIMATOR_KINDS))
     sensors: SensorsSpec = Field(default_factory=SensorsSpec)
     estimator_gains: dict[str, Any] = Field(
         default_factory=dict, description="overrides of quadmanip.estimation.NavGains")
