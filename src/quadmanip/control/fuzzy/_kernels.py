@@ -123,14 +123,15 @@ def _partition_loop(x, lo, hi, n, idx, mu0, mu1):
 #: areas and moments (a strength times powers of lengths) stay far from underflow. A
 #: complete partition's strongest rule fires at >= 1/2: only degenerate calls see it.
 H_MIN = 1e-200
-#: An aggregated output set with less area than this in the universe is empty (its
-#: centroid is the empty-set output).  Exact area 0 is not a stable test: a set that only
-#: touches the universe's edge (support [1, 1.4] in [-1, 1]) keeps a sliver of width
-#: ~1e-16 from rounding in one algorithm and none in the other, and the centroid of that
-#: sliver is the edge: outputs 1.0 vs 0.0 for the same input (found by hypothesis,
-#: tests/control/fuzzy/test_fuzzy_defuzz.py).  Areas in flight are >= 1e-6 (normalised
-#: universes, heights > 0.01): 1e-14 changes nothing else.
-AREA_MIN = 1e-14
+#: An aggregated output set whose area in the universe is below this fraction of its
+#: fired sets' own (unclipped) area is empty (its centroid is the empty-set output).
+#: Exact area 0 is not a stable test: a set that only touches the universe's edge
+#: (support [1, 1.4] in [-1, 1]) keeps a sliver of width ~1e-16 from rounding in one
+#: algorithm and none in the other, and the centroid of that sliver is the edge:
+#: outputs 1.0 vs 0.0 for the same input (found by hypothesis,
+#: tests/control/fuzzy/test_fuzzy_defuzz.py).  Relative, so weakly fired sets (down to
+#: H_MIN) keep their centroid; flights are bit-equal with it.
+AREA_REL = 1e-12
 
 # Per-triangle record in the scratch of cog_kernel (fields of one valid triangle).
 _F_A = 0  # left foot a
@@ -257,6 +258,7 @@ def cog_kernel(
     xs = work[_NF * m:]
     nv = 0
     n = 0
+    scale = 0.0
     for k in range(m):
         hk = h[k]
         ak = a[k]
@@ -266,6 +268,7 @@ def cog_kernel(
             continue
         if hk > 1.0:
             hk = 1.0
+        scale += hk * (ck - ak)
         r = nv * _NF
         w1 = bk - ak
         w2 = ck - bk
@@ -336,7 +339,7 @@ def cog_kernel(
             length = xb - xa
             area += length * v
             moment += length * (v * xm + s * length * length / 12.0)
-    if not area > AREA_MIN:
+    if not area > AREA_REL * scale:
         return _empty_output(lo, hi)
     return _clamp(moment / area, lo, hi)
 
@@ -441,6 +444,10 @@ def cog_sym_kernel(
     inv_w = 1.0 / half_width
     area = 0.0
     moment = 0.0
+    scale = 0.0
+    for k in range(m):
+        hk = h[k]
+        scale += (hk if hk < 1.0 else 1.0) * half_width if hk > H_MIN else 0.0
     for mask in range(1, 1 << m):
         bmin = np.inf
         bmax = -np.inf
@@ -469,7 +476,7 @@ def cog_sym_kernel(
             da, dm = _tent_integrals(mid, p, q, half_width, inv_w, lo, hi)
         area += sign * da
         moment += sign * dm
-    if not area > AREA_MIN:
+    if not area > AREA_REL * scale:
         return _empty_output(lo, hi)
     return _clamp(moment / area, lo, hi)
 
