@@ -221,3 +221,39 @@ def test_gps_outage_reports_no_fix(tilted_plant):
                 status.append(m.status)
     # (a fix queued before the outage may still arrive first)
     assert qualities and qualities[-1] == 0 and status and status[-1] == "V"
+
+
+def test_gps_reports_from_negative_plant_time_and_pairs_position_with_velocity():
+    """The receiver reports during a preflight (plant time < 0), one burst per period
+    (the first at once, not twice), and FixAssembler pairs each GGA with its own
+    RMC (or, when the RMC is lost, the VTG), else hands the position out alone."""
+    from quadmanip.links.nmea import FixAssembler, NmeaDecoder
+
+    clock = [100.0]
+    plant = StaticPlant(time_scale=1.0, clock=lambda: clock[0])
+    spec = GpsSpec(cep=0.0, sigma_v=0.0, velocity_sigma=0.0)
+    dev = GpsDevice(plant, rng=np.random.default_rng(8), spec=spec)
+    try:
+        # the model samples latency minus the GGA+RMC wire time before the burst starts
+        assert dev.model_latency == pytest.approx(spec.latency - 145 * 10 / 9600)
+        bursts = []
+        for t in (-5.0, -4.99, -4.5, -4.0):
+            clock[0] = 100.0 + t
+            bursts.append(dev._tick(plant.now()))
+    finally:
+        dev.close()
+    assert [bool(b) for b in bursts] == [True, False, False, True]
+    msgs = list(NmeaDecoder().feed(bursts[0]))
+    assert [m.msgID for m in msgs] == ["GGA", "RMC", "VTG"]
+    asm = FixAssembler(dev.origin)
+    out = [asm.feed(m, 0.0) for m in msgs]
+    assert out[0] is None and out[2] is None
+    np.testing.assert_allclose(out[1], [0.0, 0.0, 1.0, 0.0, 0.0], atol=0.02)  # hovering 1 m up
+    # RMC lost: the VTG completes the fix; both lost: the GGA alone after ``hold``
+    assert asm.feed(msgs[0], 1.0) is None
+    assert asm.feed(msgs[2], 1.05) is not None
+    assert asm.feed(msgs[0], 2.0) is None
+    assert asm.poll(2.1) is None
+    alone = asm.poll(2.0 + asm.hold + 0.01)
+    assert alone is not None and np.all(np.isnan(alone[3:])) and np.all(np.isfinite(alone[:3]))
+    assert (asm.fixes, asm.without_velocity) == (3, 1)

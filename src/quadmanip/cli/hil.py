@@ -163,7 +163,8 @@ def hil_cmd(
                        "frames": dec.get("frames", 0), "dropped": dec.get("dropped_bytes", 0),
                        "checksum_errors": dec.get("checksum_errors", 0)}
     late = {"count": rep.late, "fraction": rep.late_fraction, "cycles": rep.cycles,
-            "plant_steps_late": plant.late_steps, "plant_steps": plant.steps}
+            "plant_steps_late": plant.late_steps, "plant_steps": plant.steps,
+            "cycle_timing": rep.timing_summary()}
     xh = np.array(rep.x_hat) if rep.x_hat else np.zeros((0, 17))
     with atomic_folder(out_dir, what="--out",
                        record=res.provenance(command="hil")) as staging:

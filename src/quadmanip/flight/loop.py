@@ -67,10 +67,23 @@ class FlightReport:
     telemetry_frames: int = 0
     not_ready: int = 0  #: mission cycles without a finite estimate (nothing commanded)
     x_hat: list[np.ndarray] = field(default_factory=list, repr=False)
+    #: per cycle, wall seconds: (sensor reads incl. waiting for the replies, the rest of
+    #: the cycle, start after the period's due time)
+    timing: list[tuple[float, float, float]] = field(default_factory=list, repr=False)
 
     @property
     def late_fraction(self) -> float:
         return self.late / self.cycles if self.cycles else 0.0
+
+    def timing_summary(self) -> dict[str, dict[str, float]]:
+        """Median, 95th percentile and worst [ms] of each :attr:`timing` column."""
+        a = np.array(self.timing, dtype=np.float64).reshape(-1, 3) * 1e3
+        out = {}
+        for j, name in enumerate(("read_ms", "compute_ms", "start_delay_ms")):
+            col = a[:, j]
+            out[name] = ({"median": float(np.median(col)), "p95": float(np.percentile(col, 95)),
+                          "max": float(col.max())} if col.size else {})
+        return out
 
 
 class FlightSoftware:
@@ -155,7 +168,7 @@ class FlightSoftware:
             RawImu,
             SetMotor,
         )
-        from ..links.nmea import GeoOrigin, NmeaDecoder, fix_from_gga, velocity_from_rmc
+        from ..links.nmea import FixAssembler, GeoOrigin, NmeaDecoder
         from ..links.ssc32 import GroupMove, ServoTarget, angle_to_pulse
         from ..links.step import ServoModel
         from ..links.telemetry import StateSample, encode_frame
@@ -200,21 +213,31 @@ class FlightSoftware:
                 p.close()
             raise InputError(f"port: cannot open ({exc})") from None
         msp_dec, nmea_dec = MspDecoder(directions=">!"), NmeaDecoder()
+        assembler = FixAssembler(origin)
         imu_req = RawImu.request().encode()
         alt_req = Altitude.request().encode()
+        # reads block in the port's select (pyserial) for at most a period: no busy poll
+        # competing for the two cores and the GIL with the plant and the devices
+        fc.timeout = Tc / scale
+        period = Tc / scale
         wall0 = time.monotonic()
         last_imu_wall = wall0
         last_imu = RawImu(np.array([0.0, 0.0, 9.81]), np.zeros(3), np.full(3, np.nan))
         n_pre = int(round(preflight / Tc))
-        n = int(math.floor(duration / Tc + 1e-9)) + n_pre
-        slot = 0  # the period this cycle runs in; a late cycle's missed periods are skipped
+        n_end = int(math.floor(duration / Tc + 1e-9)) + n_pre
+        # the cycle runs in period ``slot`` of wall time and takes its time from it: a late
+        # cycle's missed periods are skipped and the clock (estimator dt, mission time)
+        # follows the wall, so the mission does not fall behind the plant
+        slot = 0
+        k = 0
         try:
-            for k in range(n):
-                t = (k - n_pre) * Tc
-                due = wall0 + slot * Tc / scale
+            while slot < n_end:
+                t = (slot - n_pre) * Tc
+                due = wall0 + slot * period
                 now = time.monotonic()
                 if due > now:
                     time.sleep(due - now)
+                start = time.monotonic()
                 try:
                     want_baro = t >= next_baro
                     fc.write(imu_req + (alt_req if want_baro else b""))
@@ -222,7 +245,7 @@ class FlightSoftware:
                     got_alt = not want_baro
                     # a reply lost to a line error is waited for two periods, then the
                     # cycle holds the last reading; only sensor_timeout without any is fatal
-                    deadline = time.monotonic() + 2 * Tc / scale
+                    deadline = start + 2 * period
                     while imu is None or not got_alt:
                         data = fc.read(fc.in_waiting or 1)
                         for f in msp_dec.feed(data):
@@ -240,19 +263,18 @@ class FlightSoftware:
                                                f"{self.sensor_timeout:.3f} s")
                                 imu = last_imu
                             break  # a lost barometer reply is not fatal
-                        if not data:
-                            time.sleep(5e-5)
                     new_gps = False
-                    if gp.in_waiting:
-                        for msg in nmea_dec.feed(gp.read(gp.in_waiting)):
-                            if msg.msgID == "GGA" and int(msg.quality or 0) > 0:
-                                gps[:3] = fix_from_gga(msg, origin)
-                                new_gps = True
-                                rep.gps_fixes += 1
-                            elif msg.msgID == "RMC" and msg.status == "A":
-                                gps[3:5] = velocity_from_rmc(msg)
+                    fixes = ([assembler.feed(m, t) for m in nmea_dec.feed(gp.read(gp.in_waiting))]
+                             if gp.in_waiting else [])
+                    fixes.append(assembler.poll(t))
+                    for fix in fixes:
+                        if fix is not None:  # at most one a cycle at 1-10 Hz: the last wins
+                            gps[:] = fix
+                            new_gps = True
+                            rep.gps_fixes += 1
                 except (OSError, serial.SerialException) as exc:
                     raise fail(f"port lost: {type(exc).__name__}: {exc}") from None
+                read_end = time.monotonic()
                 new_mag = t >= next_mag
                 if new_mag:
                     next_mag += mag_dt
@@ -263,45 +285,45 @@ class FlightSoftware:
                 t_prev = t
                 nav_step(ns, self._ng, dt, imu.gyro_b, imu.accel_b, imu.mag_b, new_mag,
                          baro, new_baro, math.nan, False, gps, new_gps, x_hat)
-                if t < 0.0 or not np.all(np.isfinite(x_hat[:NX])):
-                    # preflight, or the estimator not yet aligned: estimate only
-                    if t >= 0.0:
-                        rep.not_ready += 1
-                    rep.cycles += 1
-                    slot += 1
-                    continue
-                self._ref_fn(self._ref_bundle, t, Tc, ref)
-                th_d = np.array([ref[REF_POS + RV_TH1], ref[REF_POS + RV_TH2]])
-                meas[:NX] = x_hat
-                meas[ITH1], meas[ITH2] = th_d  # commanded joint angles (no servo feedback)
-                meas[M_V + ITH1] = meas[M_V + ITH2] = 0.0
-                self.ctrl.kernel(self.ctrl.cparams, self.ctrl.cstate, self.ctrl.p_nom, t,
-                                 meas, ref, cmd)
-                if not np.all(np.isfinite(cmd)):
-                    raise fail("controller output is not finite")
-                allocate(self._p, *self._alloc, cmd[C_U + UT:C_U + UTAU3 + 1].copy(), pwm,
-                         produced)
-                pw = np.clip(np.round(angle_to_pulse(th_d - offset)), 500, 2500).astype(int)
-                try:
-                    fc.write(SetMotor(tuple(int(round(p)) for p in pwm) + (1000,) * 4)
-                             .frame().encode())
-                    sv.write(GroupMove((ServoTarget(0, int(pw[0])),
-                                        ServoTarget(1, int(pw[1])))).encode())
-                    if tm is not None and k % self.telemetry_every == 0:
-                        s = StateSample(t, x_hat[:8].copy(), x_hat[8:].copy(),
-                                        tuple(int(round(p)) for p in pwm),
-                                        tuple(int(p) for p in pw), rep.late, 0)
-                        tm.write(encode_frame(rep.telemetry_frames & 0xFFFF, 1, s.to_payload()))
-                        rep.telemetry_frames += 1
-                except (OSError, serial.SerialException) as exc:
-                    raise fail(f"port lost: {type(exc).__name__}: {exc}") from None
+                flying = t >= 0.0 and bool(np.all(np.isfinite(x_hat[:NX])))
+                if t >= 0.0 and not flying:
+                    rep.not_ready += 1  # the estimator not yet aligned: estimate only
+                if flying:
+                    self._ref_fn(self._ref_bundle, t, Tc, ref)
+                    th_d = np.array([ref[REF_POS + RV_TH1], ref[REF_POS + RV_TH2]])
+                    meas[:NX] = x_hat
+                    meas[ITH1], meas[ITH2] = th_d  # commanded joint angles (no feedback)
+                    meas[M_V + ITH1] = meas[M_V + ITH2] = 0.0
+                    self.ctrl.kernel(self.ctrl.cparams, self.ctrl.cstate, self.ctrl.p_nom, t,
+                                     meas, ref, cmd)
+                    if not np.all(np.isfinite(cmd)):
+                        raise fail("controller output is not finite")
+                    allocate(self._p, *self._alloc, cmd[C_U + UT:C_U + UTAU3 + 1].copy(), pwm,
+                             produced)
+                    pw = np.clip(np.round(angle_to_pulse(th_d - offset)), 500, 2500).astype(int)
+                    try:
+                        fc.write(SetMotor(tuple(int(round(p)) for p in pwm) + (1000,) * 4)
+                                 .frame().encode())
+                        sv.write(GroupMove((ServoTarget(0, int(pw[0])),
+                                            ServoTarget(1, int(pw[1])))).encode())
+                        if tm is not None and k % self.telemetry_every == 0:
+                            s = StateSample(t, x_hat[:8].copy(), x_hat[8:].copy(),
+                                            tuple(int(round(p)) for p in pwm),
+                                            tuple(int(p) for p in pw), rep.late, 0)
+                            tm.write(encode_frame(rep.telemetry_frames & 0xFFFF, 1,
+                                                  s.to_payload()))
+                            rep.telemetry_frames += 1
+                    except (OSError, serial.SerialException) as exc:
+                        raise fail(f"port lost: {type(exc).__name__}: {exc}") from None
+                    rep.x_hat.append(np.concatenate([[t], x_hat]))
                 rep.cycles += 1
-                rep.x_hat.append(np.concatenate([[t], x_hat]))
+                k += 1
                 end = time.monotonic()
+                rep.timing.append((read_end - start, end - read_end, start - due))
                 slot += 1
-                if end > due + Tc / scale:  # overran its period: start the next one now
+                if end > due + period:  # overran its period: start the next one now
                     rep.late += 1
-                    slot = int(math.ceil((end - wall0) * scale / Tc))
+                    slot = max(slot, int(math.ceil((end - wall0) / period)))
             rep.t_end = t
             return rep
         finally:

@@ -39,6 +39,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..sensors import Accelerometer, Barometer, Gps, Gyro, Magnetometer, SensorSuite
+from ..sensors.models import gps_delayed, gps_push, gps_state
 from ..sensors.specs import THESIS_LOOP_DT, GpsSpec
 from ..state import IPHI, IPSI, ITHETA, IX, IY, IZ
 from .line import GPS_BAUD, Line, LineSpec
@@ -287,10 +288,23 @@ class GpsDevice(VirtualDevice):
     """An SKM53-like receiver sending GGA, RMC and VTG at the GPS model's rate.
 
     The position is the :class:`quadmanip.sensors.Gps` model's (delay line fed
-    every ``push_dt`` of plant time, latency and noise from ``spec``); the
-    velocity is the true horizontal velocity plus ``spec.velocity_sigma`` noise.
-    Call :meth:`outage` to make the receiver report no fix for a while.
+    every ``push_dt`` of plant time, noise from ``spec``); the velocity is the true
+    horizontal velocity as old as the position (its own delay line, as the
+    simulator's sensing stage keeps) plus ``spec.velocity_sigma`` noise.
+
+    ``spec.latency`` is the fix's age when the flight software has it: when the RMC
+    (the burst's second sentence, which completes position and velocity) has
+    arrived -- what the in-process sensing stage delivers.  The sentences' own time
+    on the line (GGA + RMC, ~145 bytes: 0.15 s at 9600 baud) is part of it, so the
+    model samples the vehicle ``latency - wire time`` before the burst starts (0 when
+    the wire alone is longer).  Without this the fix reached the estimator 0.36 s
+    old while it compensates 0.2 s.  Call :meth:`outage` to make the receiver report
+    no fix for a while.
     """
+
+    #: bytes of a GGA + RMC pair as :func:`~.nmea.encode_fix` writes them (measured:
+    #: 70-73 + 74 within km of the origin; the VTG follows, after the fix is complete)
+    GGA_RMC_BYTES: ClassVar[int] = 145
 
     kind: ClassVar[str] = "gps"
 
@@ -303,12 +317,20 @@ class GpsDevice(VirtualDevice):
         super().__init__(plant, line or LineSpec(baud=GPS_BAUD), rng)
         self.spec = spec or GpsSpec()
         g, self._vel_rng = self._rng.spawn(2)
-        self.gps = Gps(self.spec, rng=g, push_dt=push_dt)
+        self.model_latency = max(0.0, self.spec.latency
+                                 - self.tx.byte_time() * self.GGA_RMC_BYTES)
+        self.gps = Gps(self.spec.model_copy(update={"latency": self.model_latency}), rng=g,
+                       push_dt=push_dt)
+        self._vline = gps_state(self.model_latency, push_dt)
+        self._vel = np.zeros(3)
         self.origin = origin or GeoOrigin()
         self.utc0 = utc0
         self._push_dt = float(push_dt)
         self._next_push = -math.inf
-        self._next_fix = 0.0
+        # the first fix at the first tick, whatever the plant time: a preflight runs at
+        # negative plant times, and the estimator's GPS filter needs its fixes there
+        # (a first fix at t = 0 started the flight on one unaveraged fix, metres off)
+        self._next_fix = -math.inf
         self._outage_until = -math.inf
         self.fixes_sent = 0
 
@@ -325,12 +347,17 @@ class GpsDevice(VirtualDevice):
         tr = self.plant.truth()
         if t >= self._next_push:
             self.gps.observe(tr.t, tr.q)
+            gps_push(self._vline, tr.t, tr.v)  # v[IX], v[IY] are Xd, Yd: same delay line
             self._next_push = t + self._push_dt
         if t < self._next_fix:
             return b""
-        self._next_fix = max(self._next_fix + 1.0 / self.spec.rate_hz, t)
+        period = 1.0 / self.spec.rate_hz
+        self._next_fix = (t + period if self._next_fix == -math.inf
+                          else max(self._next_fix + period, t))
         pos = self.gps.sample(tr.t, tr.q, tr.v, tr.v_dot)
-        vel = tr.v[[IX, IY]] + self.spec.velocity_sigma * self._vel_rng.standard_normal(2)
+        gps_push(self._vline, tr.t, tr.v)
+        gps_delayed(self._vline, tr.t - self.model_latency, self._vel)
+        vel = self._vel[[IX, IY]] + self.spec.velocity_sigma * self._vel_rng.standard_normal(2)
         ok = t >= self._outage_until and bool(np.all(np.isfinite(pos)))
         fix = GpsFix(self.utc0 + dt.timedelta(seconds=tr.t), pos if ok else np.zeros(3),
                      vel if ok else np.zeros(2), num_sv=8 if ok else 0,

@@ -33,6 +33,7 @@ except ImportError:  # pragma: no cover - exercised only without the extra
 
 __all__ = [
     "KNOT",
+    "FixAssembler",
     "GeoOrigin",
     "GpsFix",
     "NmeaDecoder",
@@ -158,6 +159,67 @@ def velocity_from_vtg(msg) -> np.ndarray:
     if msg.sogn == "":
         return np.full(2, np.nan)
     return _velocity(float(msg.sogn) * KNOT, float(msg.cogt or 0.0))
+
+
+class FixAssembler:
+    """One fix per receiver epoch: a GGA's position with the velocity of its burst.
+
+    The receiver sends GGA, RMC, VTG each epoch; at 9600 baud the burst spans
+    ~0.2 s, so the position (GGA) arrives ~80 ms before the velocity (RMC, then
+    VTG).  Using each sentence as it came applied last epoch's velocity with this
+    epoch's position (1 s stale in flight).  Here a valid GGA waits for the RMC of
+    the same UTC time, or for the VTG that follows it (when the RMC was lost to a
+    line error), and the pair is one fix ``(X, Y, Z, Xd, Yd)``; a GGA whose velocity
+    does not come within ``hold`` seconds is handed out alone (velocity NaN), as is
+    one followed by the next epoch's GGA.
+
+    Parameters
+    ----------
+    origin : GeoOrigin
+        Origin of {I} (ENU).
+    hold : float
+        Longest a GGA waits for its velocity [s] (of the caller's clock).
+    """
+
+    def __init__(self, origin: GeoOrigin | None = None, hold: float = 0.3) -> None:
+        if not (hold > 0 and math.isfinite(hold)):
+            raise InputError(f"hold = {hold}: must be a finite time > 0 s")
+        self.origin = origin or GeoOrigin()
+        self.hold = float(hold)
+        self._pending: tuple[object, float, np.ndarray] | None = None  # (utc, t, enu)
+        self.fixes = 0  #: fixes handed out
+        self.without_velocity = 0  #: of which without velocity
+
+    def _emit(self, vel: np.ndarray) -> np.ndarray:
+        assert self._pending is not None
+        pos = self._pending[2]
+        self._pending = None
+        self.fixes += 1
+        if not np.all(np.isfinite(vel)):
+            self.without_velocity += 1
+        return np.concatenate([pos, vel])
+
+    def feed(self, msg, t: float) -> np.ndarray | None:
+        """Take one parsed sentence received at ``t``; a completed fix (5,) or None."""
+        out = None
+        mid = getattr(msg, "msgID", "")
+        if mid == "GGA":
+            if self._pending is not None:
+                out = self._emit(np.full(2, np.nan))
+            pos = fix_from_gga(msg, self.origin)
+            if np.all(np.isfinite(pos)):
+                self._pending = (msg.time, t, pos)
+        elif self._pending is not None and mid == "RMC" and msg.time == self._pending[0]:
+            out = self._emit(velocity_from_rmc(msg))
+        elif self._pending is not None and mid == "VTG":
+            out = self._emit(velocity_from_vtg(msg))
+        return out
+
+    def poll(self, t: float) -> np.ndarray | None:
+        """The waiting GGA alone once it has waited ``hold`` (its velocity was lost)."""
+        if self._pending is not None and t - self._pending[1] > self.hold:
+            return self._emit(np.full(2, np.nan))
+        return None
 
 
 class NmeaDecoder(FrameScanner):

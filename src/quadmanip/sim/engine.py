@@ -216,6 +216,7 @@ class Engine:
         self._stored = np.full((-(-self.n_samples // self.every), S_SIZE), np.nan)
         self._log = (self._full, self._stored, self.every)
         self.k = 0
+        self._entry: Callable[..., tuple[int, int, int]] | None = None
         self.status = STATUS_OK
         self._k_end = -1
         self._var = -1
@@ -239,7 +240,13 @@ class Engine:
         pk, rk, ck = self._kinds
         bundles = (self._clock, self._plant, self._events, self._sense, self._reference,
                    self._ctrl, self._alloc, self._guard, self.mem, self._log)
-        run = specialised(_loop.run_chunk, self._kinds, self.k, self.k, *bundles)
+        run = self._entry
+        if run is None:
+            # typing the bundles to find the entry point costs ~0.6 ms (numba.typeof of
+            # nested tuples): 90 % of a one-sample step() in the HIL plant; their types
+            # never change, so the entry point is looked up once per engine
+            run = self._entry = specialised(_loop.run_chunk, self._kinds, self.k, self.k,
+                                            *bundles)
         while self.k < stop and self.status == STATUS_OK:
             k1 = min(stop, self.k + chunk)
             status, k_end, var = run(pk, rk, ck, self.k, k1, *bundles)
