@@ -45,7 +45,7 @@ from . import _loop
 from ._log import F_SIZE, S_SIZE, assemble
 from .columns import COL
 from .envelope import Envelope, lost_radius
-from .plants import PLANT_KINDS, plant_constants, plant_id
+from .plants import PLANT_KINDS, ground_floor, plant_constants, plant_id
 from .references import reference_id
 from .result import SimResult, divergence
 from .rig import RIG_AXES, rig_gains
@@ -172,7 +172,8 @@ class Engine:
             params, ctrl, x0 = prep.params, prep.controller, prep.x0.copy()
             self.plan, self.events, self.holds = prep.plan, prep.events, prep.holds
             pk = plant_id("arm")
-            pc = plant_constants()
+            pc = plant_constants(z_floor=ground_floor(params, x0, sc.sim.ground,
+                                                      sc.sim.ground_clearance))
             rk = reference_id("plan")
             self._reference = (prep.plan.breaks, prep.plan.coeffs)
             ev = (prep.ev_t, prep.ev_m)

@@ -170,6 +170,14 @@ class SimSpec(BaseModel):
                                      "end-effector error stays above it for lost_time ends "
                                      "as lost; None: 1 m (5 m with estimator = \"dcm\")")
     lost_time: Real = Field(2.0, gt=0, description="s outside the envelope before lost")
+    ground: Real | Literal["none"] | None = Field(
+        None, description="height of the pad in {I}, m (the vehicle's legs reach as deep as "
+        "the hanging arm's tip at the start); None: ground_clearance below that tip; "
+        "\"none\": no ground (docs/hardware.md)")
+    ground_clearance: Real = Field(
+        0.5, ge=0, le=1e4, description="m, the default pad's depth below the hanging arm's "
+        "tip at the start (0: the vehicle starts standing on the pad); 0.5 m is deeper than "
+        "the deepest dip of the built-in missions (0.15 m, thesis_dcm with fmrlc)")
 
     @model_validator(mode="after")
     def _divides(self) -> SimSpec:
