@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import sys
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -40,11 +41,38 @@ def test_pulled_port_is_a_failsafe_with_its_cause():
     with VirtualRig(plant, rng=np.random.default_rng(1)) as rig:
         p = rig.paths
         fs = FlightSoftware(sc, FlightPorts(p["fc"], p["servo"], p["gps"]), time_scale=1.0)
-        threading.Timer(1.5, rig.devices["fc"].close).start()  # after the preflight
+        def pull_when_flying():  # once the ESCs were commanded (after the first GPS fix)
+            deadline = time.monotonic() + 30.0
+            while not plant.motor_log and time.monotonic() < deadline:
+                time.sleep(0.01)
+            rig.devices["fc"].close()
+
+        threading.Thread(target=pull_when_flying, daemon=True).start()
         with pytest.raises(FlightFailsafe) as info:
-            fs.run(5.0, preflight=0.5)
+            fs.run(40.0, preflight=0.5)
     cause = info.value.cause
     assert "port lost" in cause or "sensor timeout" in cause
     rep = info.value.report
-    assert 0 < rep.cycles < 5.0 / sc.sim.control_period
+    assert 0 < rep.cycles < 40.0 / sc.sim.control_period
     assert len(plant.motor_log) > 0  # it flew (commanded the ESCs) before the port went
+
+
+@pytest.mark.skipif(not sys.platform.startswith(("linux", "darwin")), reason="POSIX ptys")
+def test_hil_pulled_servo_port_lands_on_the_pad_and_exits_4(tmp_path, capsys):
+    """``hil --pull-port servo T``: the SSC-32's pty closes mid-flight; the land failsafe
+    flies the vehicle down onto the plant's pad (IMU and board still there), logs the
+    cause on one line and exits 4, no traceback; the run folder is written."""
+    import json
+
+    out = tmp_path / "run"
+    rc = main(["hil", "thesis_dcm", "--duration", "5", "--preflight", "1", "--time-scale",
+               "0.5", "--pull-port", "servo", "1.0", "--out", str(out)])
+    err = capsys.readouterr().err
+    assert rc == 4, err
+    assert "Traceback" not in err
+    line = [x for x in err.splitlines() if x.startswith("FAILSAFE")]
+    assert len(line) == 1 and "servo (SSC-32)" in line[0]
+    s = json.loads((out / "summary.json").read_text())
+    assert "servo" in s["failsafe"] and s["links"]["fc"]["frames"] > 0
+    # landed: the pad stopped the descent (or the flight ended while still landing)
+    assert "landed" in s["failsafe"] or "still landing" in s["failsafe"]

@@ -106,6 +106,9 @@ from .hil import fly_cmd, hil_cmd  # noqa: E402
 
 app.command("fly")(fly_cmd)
 app.command("hil")(hil_cmd)
+from .ground import ground_cmd  # noqa: E402
+
+app.command("ground")(ground_cmd)
 # --- end of subcommand registrations ---
 
 err_console = Console(stderr=True, soft_wrap=True)  # one-line errors stay one line

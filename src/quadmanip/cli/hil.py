@@ -113,6 +113,10 @@ def hil_cmd(
     from ..links.rig import RigLines, VirtualRig
     from ..links.step import StepPlant
 
+    # four threads share the GIL here (flight loop, plant, three devices); a thread that
+    # wants it waits up to the switch interval (5 ms by default: longer than the 1.8 ms
+    # period, and the p95 of the flight's sensor reads under load was 5.2 ms)
+    sys.setswitchinterval(min(sys.getswitchinterval(), 2e-4))
     sc = _scenario(scenario, controller)
     dur = sc.duration if duration is None else min(sc.duration, scalar(
         "--duration", duration, lo=0.0, lo_open=True))
@@ -150,7 +154,7 @@ def hil_cmd(
         sys.stdout.flush()
         plant.start()
         try:
-            rep = fs.run(dur, pre)
+            rep = fs.run(dur, pre, stop=lambda: plant.done)
         except FlightFailsafe as exc:
             failsafe, rep = exc, exc.report  # type: ignore[attr-defined]
         plant.close()
@@ -161,7 +165,10 @@ def hil_cmd(
         dec = st["decoder"]
         links[kind] = {"bytes_to_device": st["rx"]["bytes"], "bytes_from_device": st["tx"]["bytes"],
                        "frames": dec.get("frames", 0), "dropped": dec.get("dropped_bytes", 0),
-                       "checksum_errors": dec.get("checksum_errors", 0)}
+                       "checksum_errors": dec.get("checksum_errors", 0),
+                       "corrupted_bytes": st["rx"]["corrupted_bytes"] + st["tx"]["corrupted_bytes"]}
+        if kind in rep.decoders:  # what the flight software's decoder made of the replies
+            links[kind]["flight_decoder"] = rep.decoders[kind]
     late = {"count": rep.late, "fraction": rep.late_fraction, "cycles": rep.cycles,
             "plant_steps_late": plant.late_steps, "plant_steps": plant.steps,
             "cycle_timing": rep.timing_summary()}

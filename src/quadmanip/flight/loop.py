@@ -15,22 +15,34 @@ One cycle, at ``k Tc`` of (scaled) wall time:
    controller sees are the commanded ones -- the SSC-32 has no angle feedback);
 5. a telemetry frame every ``telemetry_every`` cycles.
 
-A cycle that ends after its period is late (counted).  A sensor timeout or a port that
-fails raises :class:`FlightFailsafe` with the cause; the loop then sends idle pulses if
-the board's port still works (the plant has no ground yet: "land" is motors idle).
+A cycle that ends after its period is late (counted); a late cycle's missed periods
+are skipped, and the loop's clock (the estimator's ``dt``, the mission time) is the
+period's, so the mission keeps pace with the plant.
+
+Failsafes (:class:`FlightFailsafe`, exit code 4 in the CLI, the cause logged):
+
+- the board's port lost, or no MSP_RAW_IMU reply for ``sensor_timeout``: nothing to
+  fly on; motors idle are sent if the port still takes them, and the vehicle falls
+  to the pad (the plant's ground);
+- another link lost (SSC-32, GPS, telemetry): :class:`Landing` flies the vehicle
+  down onto the pad on the IMU and what is left of the estimate, then motors idle.
+
+GPS fixes: :class:`~quadmanip.links.nmea.FixAssembler` pairs each GGA with its
+RMC (or VTG); an outage (no fix) is not a failsafe: the estimator coasts.
 """
 
 from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..errors import InputError
 
-__all__ = ["FlightFailsafe", "FlightPorts", "FlightReport", "FlightSoftware"]
+__all__ = ["FlightFailsafe", "FlightPorts", "FlightReport", "FlightSoftware", "Landing"]
 
 
 class FlightFailsafe(Exception):
@@ -66,6 +78,10 @@ class FlightReport:
     gps_fixes: int = 0
     telemetry_frames: int = 0
     not_ready: int = 0  #: mission cycles without a finite estimate (nothing commanded)
+    stopped: bool = False  #: ended early by ``run(stop=...)``
+    #: the flight side's decoders, by port kind (``fc``: MSP replies, ``gps``: NMEA and
+    #: the fixes assembled): DecoderStats counts
+    decoders: dict[str, dict[str, int]] = field(default_factory=dict)
     x_hat: list[np.ndarray] = field(default_factory=list, repr=False)
     #: per cycle, wall seconds: (sensor reads incl. waiting for the replies, the rest of
     #: the cycle, start after the period's due time)
@@ -86,6 +102,72 @@ class FlightReport:
         return out
 
 
+class Landing:
+    """The land failsafe: hold the horizontal position and heading, descend, detect the pad.
+
+    Begun when a link other than the board's is lost (servo, GPS, telemetry): the
+    IMU still arrives, so the vehicle can be flown down rather than dropped.  The
+    reference freezes the mission's at the failsafe (arm, heading) with X, Y the
+    estimate then, and ``Z`` descending at ``speed``; touchdown is the pad stopping
+    the descent: the estimate ``touch_gap`` above the descending reference with a
+    vertical speed under ``still_speed`` for ``still_time`` (no pad height is known
+    to the flight software).  Then motors idle.
+    """
+
+    def __init__(self, speed: float = 0.5, touch_gap: float = 0.3, still_speed: float = 0.15,
+                 still_time: float = 0.5) -> None:
+        if not (0.0 < speed <= 5.0):
+            raise InputError(f"land speed = {speed}: must be in (0, 5] m/s")
+        self.speed, self.touch_gap = float(speed), float(touch_gap)
+        self.still_speed, self.still_time = float(still_speed), float(still_time)
+        self.cause: str | None = None
+        self._t0 = 0.0
+        self._ref0: np.ndarray | None = None
+        self._still = 0.0
+
+    @property
+    def active(self) -> bool:
+        return self.cause is not None
+
+    def begin(self, cause: str, t: float, x_hat: np.ndarray, ref: np.ndarray) -> None:
+        """Start landing at ``t`` (a second cause while landing is ignored)."""
+        from ..signals import NRV, REF_ACC, REF_POS, REF_VEL, RV_X, RV_Y, RV_Z
+        from ..state import IX, IY, IZ
+
+        if self.active:
+            return
+        self.cause, self._t0 = cause, float(t)
+        r = ref.copy()
+        r[REF_VEL:REF_VEL + NRV] = 0.0
+        r[REF_ACC:REF_ACC + NRV] = 0.0
+        for rv, ix in ((RV_X, IX), (RV_Y, IY), (RV_Z, IZ)):
+            if math.isfinite(x_hat[ix]):
+                r[REF_POS + rv] = x_hat[ix]
+        self._ref0 = r
+
+    def reference(self, t: float, ref: np.ndarray) -> None:
+        """The landing reference at ``t`` into ``ref``."""
+        from ..signals import REF_POS, REF_VEL, RV_Z
+
+        assert self._ref0 is not None
+        ref[:] = self._ref0
+        ref[REF_POS + RV_Z] -= self.speed * (t - self._t0)
+        ref[REF_VEL + RV_Z] = -self.speed
+
+    def touched_down(self, t: float, x_hat: np.ndarray, dt: float) -> bool:
+        """True once the pad has held the vehicle ``still_time`` (call every cycle)."""
+        from ..signals import REF_POS, RV_Z
+        from ..state import IZ, XV
+
+        assert self._ref0 is not None
+        z_ref = self._ref0[REF_POS + RV_Z] - self.speed * (t - self._t0)
+        if x_hat[IZ] - z_ref > self.touch_gap and abs(x_hat[XV + IZ]) < self.still_speed:
+            self._still += dt
+        else:
+            self._still = 0.0
+        return self._still >= self.still_time
+
+
 class FlightSoftware:
     """The flight loop of ``scenario`` (its controller, gains, plan, estimator gains).
 
@@ -98,10 +180,15 @@ class FlightSoftware:
         Plant seconds per wall second (the devices' ``--time-scale``).
     sensor_timeout : float
         Wall seconds to wait for the IMU reply before the failsafe.
+    telemetry_every : int
+        Cycles between telemetry frames.
+    land_speed : float
+        Descent rate of the land failsafe [m/s] (:class:`Landing`).
     """
 
     def __init__(self, scenario, ports: FlightPorts, *, time_scale: float = 1.0,
-                 sensor_timeout: float = 0.2, telemetry_every: int = 10) -> None:
+                 sensor_timeout: float = 0.2, telemetry_every: int = 10,
+                 land_speed: float = 0.5) -> None:
         from ..allocation import ROTOR_MODELS, OmegaMixer
         from ..control import make_controller
         from ..sim.engine import prepare
@@ -116,6 +203,8 @@ class FlightSoftware:
         self.scale = float(time_scale)
         self.sensor_timeout = float(sensor_timeout)
         self.telemetry_every = int(telemetry_every)
+        Landing(land_speed)  # validated before any work
+        self.land_speed = float(land_speed)
         prep = prepare(scenario)
         self.params = prep.params
         self.Tc = scenario.sim.control_period
@@ -151,10 +240,13 @@ class FlightSoftware:
                  np.full(5, np.nan), False, np.zeros(NX))
         allocate(self._p, *self._alloc, np.array([10.0, 0, 0, 0]), np.zeros(4), np.zeros(4))
 
-    def run(self, duration: float, preflight: float = 0.0) -> FlightReport:
+    def run(self, duration: float, preflight: float = 0.0,
+            stop: Callable[[], bool] | None = None) -> FlightReport:
         """Fly ``duration`` plant seconds after ``preflight`` seconds of estimating only
         (motors and servos not commanded; the mission clock starts at 0 after it); raises
-        :class:`FlightFailsafe` on a failsafe (the report so far is its ``report``)."""
+        :class:`FlightFailsafe` on a failsafe (the report so far is its ``report``).
+        ``stop()``, checked every cycle, ends the flight early (``hil``: the plant is done,
+        e.g. diverged; :attr:`FlightReport.stopped` is then True)."""
         import serial
 
         from ..allocation._kernels import allocate
@@ -171,7 +263,7 @@ class FlightSoftware:
         from ..links.nmea import FixAssembler, GeoOrigin, NmeaDecoder
         from ..links.ssc32 import GroupMove, ServoTarget, angle_to_pulse
         from ..links.step import ServoModel
-        from ..links.telemetry import StateSample, encode_frame
+        from ..links.telemetry import FLAG_LANDING, StateSample, encode_frame
         from ..signals import C_SIZE, C_U, M_SIZE, M_V, REF_POS, REF_SIZE, RV_TH1, RV_TH2
         from ..state import ITH1, ITH2, NX, UT, UTAU3
 
@@ -214,6 +306,7 @@ class FlightSoftware:
             raise InputError(f"port: cannot open ({exc})") from None
         msp_dec, nmea_dec = MspDecoder(directions=">!"), NmeaDecoder()
         assembler = FixAssembler(origin)
+        land = Landing(self.land_speed)
         imu_req = RawImu.request().encode()
         alt_req = Altitude.request().encode()
         # reads block in the port's select (pyserial) for at most a period: no busy poll
@@ -232,6 +325,9 @@ class FlightSoftware:
         k = 0
         try:
             while slot < n_end:
+                if stop is not None and stop():
+                    rep.stopped = True
+                    break
                 t = (slot - n_pre) * Tc
                 due = wall0 + slot * period
                 now = time.monotonic()
@@ -263,17 +359,25 @@ class FlightSoftware:
                                                f"{self.sensor_timeout:.3f} s")
                                 imu = last_imu
                             break  # a lost barometer reply is not fatal
-                    new_gps = False
-                    fixes = ([assembler.feed(m, t) for m in nmea_dec.feed(gp.read(gp.in_waiting))]
-                             if gp.in_waiting else [])
-                    fixes.append(assembler.poll(t))
-                    for fix in fixes:
-                        if fix is not None:  # at most one a cycle at 1-10 Hz: the last wins
-                            gps[:] = fix
-                            new_gps = True
-                            rep.gps_fixes += 1
                 except (OSError, serial.SerialException) as exc:
-                    raise fail(f"port lost: {type(exc).__name__}: {exc}") from None
+                    raise fail(f"port lost: board (MSP): {type(exc).__name__}: {exc}") from None
+                new_gps = False
+                fixes = []
+                if gp is not None:
+                    try:
+                        if gp.in_waiting:
+                            fixes = [assembler.feed(m, t)
+                                     for m in nmea_dec.feed(gp.read(gp.in_waiting))]
+                    except (OSError, serial.SerialException) as exc:
+                        gp = None
+                        land.begin(f"port lost: GPS: {type(exc).__name__}: {exc}", t, x_hat,
+                                   ref)
+                fixes.append(assembler.poll(t))
+                for fix in fixes:
+                    if fix is not None:  # at most one a cycle at 1-10 Hz: the last wins
+                        gps[:] = fix
+                        new_gps = True
+                        rep.gps_fixes += 1
                 read_end = time.monotonic()
                 new_mag = t >= next_mag
                 if new_mag:
@@ -289,7 +393,12 @@ class FlightSoftware:
                 if t >= 0.0 and not flying:
                     rep.not_ready += 1  # the estimator not yet aligned: estimate only
                 if flying:
-                    self._ref_fn(self._ref_bundle, t, Tc, ref)
+                    if land.active:
+                        land.reference(t, ref)
+                        if land.touched_down(t, x_hat, Tc):
+                            raise fail(f"{land.cause}; landed at t = {t:.2f} s")
+                    else:
+                        self._ref_fn(self._ref_bundle, t, Tc, ref)
                     th_d = np.array([ref[REF_POS + RV_TH1], ref[REF_POS + RV_TH2]])
                     meas[:NX] = x_hat
                     meas[ITH1], meas[ITH2] = th_d  # commanded joint angles (no feedback)
@@ -304,17 +413,30 @@ class FlightSoftware:
                     try:
                         fc.write(SetMotor(tuple(int(round(p)) for p in pwm) + (1000,) * 4)
                                  .frame().encode())
-                        sv.write(GroupMove((ServoTarget(0, int(pw[0])),
-                                            ServoTarget(1, int(pw[1])))).encode())
-                        if tm is not None and k % self.telemetry_every == 0:
-                            s = StateSample(t, x_hat[:8].copy(), x_hat[8:].copy(),
-                                            tuple(int(round(p)) for p in pwm),
-                                            tuple(int(p) for p in pw), rep.late, 0)
-                            tm.write(encode_frame(rep.telemetry_frames & 0xFFFF, 1,
-                                                  s.to_payload()))
-                            rep.telemetry_frames += 1
                     except (OSError, serial.SerialException) as exc:
-                        raise fail(f"port lost: {type(exc).__name__}: {exc}") from None
+                        raise fail(f"port lost: board (MSP): {type(exc).__name__}: "
+                                   f"{exc}") from None
+                    if sv is not None:
+                        try:
+                            sv.write(GroupMove((ServoTarget(0, int(pw[0])),
+                                                ServoTarget(1, int(pw[1])))).encode())
+                        except (OSError, serial.SerialException) as exc:
+                            sv = None  # the SSC-32 holds its last pulses
+                            land.begin(f"port lost: servo (SSC-32): {type(exc).__name__}: "
+                                       f"{exc}", t, x_hat, ref)
+                    if tm is not None and k % self.telemetry_every == 0:
+                        smp = StateSample(t, x_hat[:8].copy(), x_hat[8:].copy(),
+                                          tuple(int(round(p)) for p in pwm),
+                                          tuple(int(p) for p in pw), rep.late,
+                                          FLAG_LANDING if land.active else 0)
+                        try:
+                            tm.write(encode_frame(rep.telemetry_frames & 0xFFFF, 1,
+                                                  smp.to_payload()))
+                            rep.telemetry_frames += 1
+                        except (OSError, serial.SerialException) as exc:
+                            tm = None
+                            land.begin(f"port lost: telemetry: {type(exc).__name__}: {exc}",
+                                       t, x_hat, ref)
                     rep.x_hat.append(np.concatenate([[t], x_hat]))
                 rep.cycles += 1
                 k += 1
@@ -325,8 +447,13 @@ class FlightSoftware:
                     rep.late += 1
                     slot = max(slot, int(math.ceil((end - wall0) / period)))
             rep.t_end = t
+            if land.active:
+                raise fail(f"{land.cause}; still landing at the end (t = {t:.2f} s)")
             return rep
         finally:
+            rep.decoders = {"fc": msp_dec.stats.as_dict(),
+                            "gps": {**nmea_dec.stats.as_dict(), "fixes": assembler.fixes,
+                                    "fixes_without_velocity": assembler.without_velocity}}
             try:
                 fc.write(SetMotor((1000,) * 8).frame().encode())
             except Exception:  # noqa: BLE001 - best effort on a port that may be gone

@@ -31,6 +31,7 @@ from ._framing import FrameScanner, Scan
 from .checksums import crc16_ccitt
 
 __all__ = [
+    "FLAG_LANDING",
     "STATE_FIELDS",
     "T_STATE",
     "VERSION",
@@ -58,6 +59,7 @@ STATE_FIELDS: tuple[tuple[str, str, int], ...] = (
     ("flags", "I", 1),
 )
 _STATE = struct.Struct("<" + "".join(f"{n}{c}" for _, c, n in STATE_FIELDS))
+FLAG_LANDING = 1  #: ``flags`` bit: the land failsafe is flying the vehicle down
 
 
 @dataclass(frozen=True)
