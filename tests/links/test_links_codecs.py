@@ -322,3 +322,20 @@ def test_registered_decoders_implement_the_protocol():
         dec = cls()
         assert isinstance(dec, StreamDecoder), name
         assert dec.feed(b"") == [] and dec.stats.bytes_in == 0
+
+
+def test_msp_known_only_does_not_wait_on_a_corrupted_command():
+    """A reply whose command byte was hit by a line error claims a long unknown payload:
+    the general decoder waits for it (and the replies behind it); a master's decoder
+    with ``known_only`` drops the header at once and returns the next reply."""
+    from quadmanip.links.msp import MSP_RAW_IMU, MspDecoder, MspFrame
+
+    good = MspFrame(MSP_RAW_IMU, bytes(range(18)), ">", 1).encode()
+    bad = bytearray(good)
+    bad[3], bad[4] = 200, 0x7B  # size 200 for an unknown command 123
+    stream = bytes(bad[:5]) + good
+    assert MspDecoder(directions=">!").feed(stream) == []  # waits for 200 bytes
+    out = MspDecoder(directions=">!", known_only=True).feed(stream)
+    assert [f.cmd for f in out] == [MSP_RAW_IMU] and out[0].payload == bytes(range(18))
+    err = MspFrame(MSP_RAW_IMU, b"\x01", "!", 1).encode()  # an error with a payload
+    assert MspDecoder(directions=">!", known_only=True).feed(err + good)[0].direction == ">"

@@ -179,7 +179,8 @@ class FlightSoftware:
     time_scale : float
         Plant seconds per wall second (the devices' ``--time-scale``).
     sensor_timeout : float
-        Wall seconds to wait for the IMU reply before the failsafe.
+        Plant seconds (wall seconds times ``time_scale``) without an IMU reply before
+        the failsafe.
     telemetry_every : int
         Cycles between telemetry frames.
     land_speed : float
@@ -304,7 +305,7 @@ class FlightSoftware:
             for p in opened:
                 p.close()
             raise InputError(f"port: cannot open ({exc})") from None
-        msp_dec, nmea_dec = MspDecoder(directions=">!"), NmeaDecoder()
+        msp_dec, nmea_dec = MspDecoder(directions=">!", known_only=True), NmeaDecoder()
         assembler = FixAssembler(origin)
         land = Landing(self.land_speed)
         imu_req = RawImu.request().encode()
@@ -354,7 +355,7 @@ class FlightSoftware:
                         if time.monotonic() > deadline:
                             if imu is None:
                                 rep.imu_timeouts += 1
-                                if time.monotonic() - last_imu_wall > self.sensor_timeout:
+                                if (time.monotonic() - last_imu_wall) * scale > self.sensor_timeout:
                                     raise fail(f"sensor timeout: no MSP_RAW_IMU reply in "
                                                f"{self.sensor_timeout:.3f} s")
                                 imu = last_imu

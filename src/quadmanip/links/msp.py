@@ -200,14 +200,27 @@ class MspDecoder(FrameScanner[MspFrame]):
 
     ``directions`` limits what is accepted (a board accepts requests, a master
     responses and errors): a frame of another direction is a header error.
+    ``known_only`` (a master that knows what it asked for) also rejects commands
+    without a known size and error frames with a payload: a header whose command byte
+    was corrupted otherwise makes the decoder wait for up to 255 (v1) or
+    ``max_v2_payload`` (v2) bytes before its checksum fails -- at 1 % byte errors over
+    the flight's ~30 reply bytes a period, that held every IMU reply behind it for 34
+    periods, past the sensor timeout (measured in ``quadmanip hil``).
     """
 
     sync = ord("$")
 
-    def __init__(self, directions: str = "<>!", *, max_v2_payload: int = MAX_V2_PAYLOAD) -> None:
+    def __init__(self, directions: str = "<>!", *, max_v2_payload: int = MAX_V2_PAYLOAD,
+                 known_only: bool = False) -> None:
         super().__init__()
         self._dirs = {ord(c) for c in directions}
         self._max_v2 = int(max_v2_payload)
+        self._known_only = bool(known_only)
+
+    def _size_ok(self, cmd: int, direction: str, size: int) -> bool:
+        if self._known_only and (cmd not in _SIZES or (direction == ERROR and size != 0)):
+            return False
+        return _size_ok(cmd, direction, size)
 
     def _scan(self, buf: bytearray) -> tuple[Scan, int, MspFrame | None]:
         n = len(buf)
@@ -223,7 +236,7 @@ class MspDecoder(FrameScanner[MspFrame]):
             if n < 5:
                 return Scan.MORE, 0, None
             size, cmd = buf[3], buf[4]
-            if size == 255 or not _size_ok(cmd, direction, size):
+            if size == 255 or not self._size_ok(cmd, direction, size):
                 return Scan.BAD_HEADER, 0, None
             total = 6 + size
             if n < total:
@@ -234,7 +247,7 @@ class MspDecoder(FrameScanner[MspFrame]):
         if n < 8:  # 'X': v2
             return Scan.MORE, 0, None
         flag, function, size = struct.unpack_from("<BHH", buf, 3)
-        if size > self._max_v2 or not _size_ok(function, direction, size):
+        if size > self._max_v2 or not self._size_ok(function, direction, size):
             return Scan.BAD_HEADER, 0, None
         total = 9 + size
         if n < total:
