@@ -44,7 +44,7 @@ def _samples(n: int):
 
 @pytest.mark.parametrize("suffix", [".csv", ".parquet"])
 def test_ground_records_what_the_pty_carried(suffix, tmp_path, capsys):
-    from quadmanip.links.telemetry import encode_frame
+    from quadmanip.links.telemetry import T_IMU, ImuSample, encode_frame
 
     if suffix == ".parquet":
         pytest.importorskip("pyarrow")
@@ -60,6 +60,10 @@ def test_ground_records_what_the_pty_carried(suffix, tmp_path, capsys):
         if i == 11:
             frame[20] ^= 0x10  # corrupted: CRC error, dropped
         stream += frame
+    imu = [ImuSample(0.5 + 0.01 * j, np.array([0.01, -0.02, 0.03 * j]),
+                     np.array([0.1, 0.2, 9.8]), np.array([2e-5, 0.0, -4e-5])) for j in range(3)]
+    for j, m in enumerate(imu):
+        stream += encode_frame(20 + j, T_IMU, m.to_payload())
     kept = [i for i in range(20) if i not in (7, 11)]
 
     def feed():
@@ -77,7 +81,8 @@ def test_ground_records_what_the_pty_carried(suffix, tmp_path, capsys):
         os.close(slave)
     cap = capsys.readouterr()
     assert "Traceback" not in cap.err
-    assert f"{len(kept)} samples recorded" in cap.err and "CRC errors 1" in cap.err
+    assert f"{len(kept)} samples recorded" in cap.err and "3 IMU readings" in cap.err
+    assert "CRC errors 1" in cap.err
     assert "lost 2" in cap.err  # 7 missing, 11 dropped: two gaps in the sequence
     if suffix == ".csv":
         import pandas as pd
@@ -94,3 +99,9 @@ def test_ground_records_what_the_pty_carried(suffix, tmp_path, capsys):
     np.testing.assert_array_equal(np.asarray(df["u1"]), [sent[i].pwm_us[0] for i in kept])
     np.testing.assert_array_equal(np.asarray(df["servo2_us"]),
                                   [sent[i].servo_us[1] for i in kept])
+    # the IMU frame, in quadmanip estimate attitude's input format
+    from quadmanip.estimation.io import read_recording
+
+    rec = read_recording(tmp_path / "tm_imu.csv")
+    np.testing.assert_allclose(rec.gyro, [m.gyro_b for m in imu], rtol=1e-6)
+    np.testing.assert_allclose(rec.t, [m.t for m in imu])

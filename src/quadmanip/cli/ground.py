@@ -7,13 +7,16 @@ decodes them with :class:`~quadmanip.links.telemetry.TelemetryDecoder` (resynchr
 after garbage, counts CRC errors and frames lost from the sequence numbers), shows the
 latest sample in a rich table, and records every sample.
 
-The recording uses the simulator's column names (:mod:`quadmanip.sim.columns`: ``t``,
-``X`` ... ``theta2``, their rates ``Xd`` ... ``theta2d``, the ESC pulses ``u1`` ... ``u4``)
-plus ``servo1_us``, ``servo2_us``, ``late_cycles``, ``flags`` and ``seq``, so the
-identification and estimation commands read it like a simulated log: CSV (a header
-row) or Parquet (:func:`quadmanip.logs.parquet.write_timeseries_parquet`), chosen by
-the suffix, written atomically when the recording ends (``--duration`` reached, the
-port closed, or Ctrl-C / SIGTERM: what was received is written, then exit 130 / 143).
+The state recording uses the simulator's column names (:mod:`quadmanip.sim.columns`:
+``t``, ``X`` ... ``theta2``, their rates ``Xd`` ... ``theta2d``, the ESC pulses ``u1``
+... ``u4``) plus ``servo1_us``, ``servo2_us``, ``late_cycles``, ``flags`` and ``seq``:
+CSV (a header row) or Parquet (:func:`quadmanip.logs.parquet.write_timeseries_parquet`),
+chosen by the suffix.  The IMU frames go beside it to ``<stem>_imu.csv`` in the input
+format of ``quadmanip estimate attitude`` (``t,gx,gy,gz,ax,ay,az,mx,my,mz``; s, rad/s,
+m/s^2, T), so a flight's readings replay through the estimator and the identification
+tools on the ground.  Both are written atomically when the recording ends
+(``--duration`` reached, the port closed, or Ctrl-C / SIGTERM: what was received is
+written, then exit 130 / 143).
 """
 
 from __future__ import annotations
@@ -39,6 +42,22 @@ _STATE_NAMES = ("X", "Y", "Z", "phi", "theta", "psi", "theta1", "theta2")
 COLUMNS: tuple[str, ...] = (
     ("t", *_STATE_NAMES, *(f"{n}d" for n in _STATE_NAMES), "u1", "u2", "u3", "u4",
      "servo1_us", "servo2_us", "late_cycles", "flags", "seq"))
+
+
+#: IMU recording columns (``quadmanip estimate attitude``'s CSV input).
+IMU_COLUMNS: tuple[str, ...] = ("t", "gx", "gy", "gz", "ax", "ay", "az", "mx", "my", "mz")
+
+
+def imu_path(target: Path) -> Path:
+    """Where the IMU frames of a recording to ``target`` go."""
+    return target.with_name(f"{target.stem}_imu.csv")
+
+
+def _csv(path: Path, columns: tuple[str, ...], rows: list[list[float]]) -> Path:
+    from ..atomic import write_text
+
+    lines = [",".join(columns)] + [",".join(repr(float(x)) for x in row) for row in rows]
+    return write_text(path, "\n".join(lines) + "\n")
 
 
 def _row(seq: int, s) -> list[float]:
@@ -71,8 +90,6 @@ def _table(rows: list[list[float]], stats: dict[str, int], port: str) -> Table:
 
 def write_recording(path: Path, rows: list[list[float]], port: str) -> Path:
     """The samples ``rows`` (COLUMNS) to ``path`` (.csv or .parquet), atomically."""
-    from ..atomic import write_text
-
     a = np.array(rows, dtype=np.float64).reshape(-1, len(COLUMNS))
     if path.suffix == ".parquet":
         from ..logs.parquet import write_timeseries_parquet
@@ -81,9 +98,7 @@ def write_recording(path: Path, rows: list[list[float]], port: str) -> Path:
             raise InputError(f"--out {path}: no telemetry frame received; nothing recorded")
         return write_timeseries_parquet(path, {n: a[:, j] for j, n in enumerate(COLUMNS)},
                                         metadata={"source": "quadmanip ground", "port": port})
-    lines = [",".join(COLUMNS)]
-    lines += [",".join(repr(float(x)) for x in row) for row in a]
-    return write_text(path, "\n".join(lines) + "\n")
+    return _csv(path, COLUMNS, rows)
 
 
 def ground_cmd(
@@ -98,7 +113,7 @@ def ground_cmd(
     import serial
 
     from ..atomic import check_output
-    from ..links.telemetry import T_STATE, StateSample, TelemetryDecoder
+    from ..links.telemetry import T_IMU, T_STATE, ImuSample, StateSample, TelemetryDecoder
 
     if not port:
         raise InputError("--port: a serial port path is required")
@@ -119,6 +134,7 @@ def ground_cmd(
         raise InputError(f"--port {port}: cannot open ({exc})") from None
     dec = TelemetryDecoder()
     rows: list[list[float]] = []
+    imu_rows: list[list[float]] = []
     code = {"rc": 0}
 
     def on_term(signum, frame):  # noqa: ARG001
@@ -138,11 +154,14 @@ def ground_cmd(
                     why = f"port closed ({type(exc).__name__})"
                     break
                 for f in dec.feed(data):
-                    if f.type == T_STATE:
-                        try:
+                    try:
+                        if f.type == T_STATE:
                             rows.append(_row(f.seq, StateSample.from_payload(f.payload)))
-                        except InputError:
-                            continue  # a payload of another length: another version
+                        elif f.type == T_IMU:
+                            m = ImuSample.from_payload(f.payload)
+                            imu_rows.append([m.t, *m.gyro_b, *m.accel_b, *m.mag_b])
+                    except InputError:
+                        continue  # a payload of another length: another version
                 now = time.monotonic()
                 if now - last > 0.25:
                     live.update(_table(rows, dec.stats.as_dict(), port))
@@ -158,7 +177,10 @@ def ground_cmd(
     st = dec.stats.as_dict()
     if rows or target.suffix == ".csv":
         write_recording(target, rows, port)
-        err.print(f"ground: {len(rows)} samples recorded to {target} ({why}); frames "
+        if imu_rows:
+            _csv(imu_path(target), IMU_COLUMNS, imu_rows)
+        err.print(f"ground: {len(rows)} samples recorded to {target}, {len(imu_rows)} IMU "
+                  f"readings to {imu_path(target).name} ({why}); frames "
                   f"{st['frames']}, lost {st['lost_frames']}, CRC errors "
                   f"{st['checksum_errors']}, dropped {st['dropped_bytes']} B", highlight=False)
     else:

@@ -13,7 +13,7 @@ One cycle, at ``k Tc`` of (scaled) wall time:
    send the joints' reference angles to the SSC-32 as pulse widths (the servos are
    position loops: the controller's joint torques are not sent; the joint angles the
    controller sees are the commanded ones -- the SSC-32 has no angle feedback);
-5. a telemetry frame every ``telemetry_every`` cycles.
+5. telemetry every ``telemetry_every`` cycles: a state frame and an IMU frame.
 
 A cycle that ends after its period is late (counted); a late cycle's missed periods
 are skipped, and the loop's clock (the estimator's ``dt``, the mission time) is the
@@ -264,7 +264,14 @@ class FlightSoftware:
         from ..links.nmea import FixAssembler, GeoOrigin, NmeaDecoder
         from ..links.ssc32 import GroupMove, ServoTarget, angle_to_pulse
         from ..links.step import ServoModel
-        from ..links.telemetry import FLAG_LANDING, StateSample, encode_frame
+        from ..links.telemetry import (
+            FLAG_LANDING,
+            T_IMU,
+            T_STATE,
+            ImuSample,
+            StateSample,
+            encode_frame,
+        )
         from ..signals import C_SIZE, C_U, M_SIZE, M_V, REF_POS, REF_SIZE, RV_TH1, RV_TH2
         from ..state import ITH1, ITH2, NX, UT, UTAU3
 
@@ -430,10 +437,13 @@ class FlightSoftware:
                                           tuple(int(round(p)) for p in pwm),
                                           tuple(int(p) for p in pw), rep.late,
                                           FLAG_LANDING if land.active else 0)
+                        imu_s = ImuSample(t, imu.gyro_b, imu.accel_b, imu.mag_b)
                         try:
-                            tm.write(encode_frame(rep.telemetry_frames & 0xFFFF, 1,
-                                                  smp.to_payload()))
-                            rep.telemetry_frames += 1
+                            n_tm = rep.telemetry_frames
+                            tm.write(encode_frame(n_tm & 0xFFFF, T_STATE, smp.to_payload())
+                                     + encode_frame((n_tm + 1) & 0xFFFF, T_IMU,
+                                                    imu_s.to_payload()))
+                            rep.telemetry_frames += 2
                         except (OSError, serial.SerialException) as exc:
                             tm = None
                             land.begin(f"port lost: telemetry: {type(exc).__name__}: {exc}",

@@ -14,8 +14,10 @@ A CRC-16 misses a random corruption with probability 2^-16 (MSP's 8-bit sums:
 2^-8), which is why this link, the one crossing the radio, gets the longer CRC.
 
 Payload type :data:`T_STATE` is :class:`StateSample` (the vehicle's state, motor
-and servo pulses, late-cycle count, status flags); its fields are declared once
-in :data:`STATE_FIELDS` and the struct format is derived from them.
+and servo pulses, late-cycle count, status flags), :data:`T_IMU` is
+:class:`ImuSample` (the IMU and magnetometer readings); their fields are declared
+once (:data:`STATE_FIELDS`, :data:`IMU_FIELDS`) and the struct formats derived from
+them.  One sequence number runs over both types.
 """
 
 from __future__ import annotations
@@ -32,9 +34,12 @@ from .checksums import crc16_ccitt
 
 __all__ = [
     "FLAG_LANDING",
+    "IMU_FIELDS",
     "STATE_FIELDS",
+    "T_IMU",
     "T_STATE",
     "VERSION",
+    "ImuSample",
     "StateSample",
     "TelemetryDecoder",
     "TelemetryFrame",
@@ -60,6 +65,11 @@ STATE_FIELDS: tuple[tuple[str, str, int], ...] = (
 )
 _STATE = struct.Struct("<" + "".join(f"{n}{c}" for _, c, n in STATE_FIELDS))
 FLAG_LANDING = 1  #: ``flags`` bit: the land failsafe is flying the vehicle down
+T_IMU = 2
+#: ImuSample fields: (name, struct code, count).
+IMU_FIELDS: tuple[tuple[str, str, int], ...] = (
+    ("t", "d", 1), ("gyro_b", "f", 3), ("accel_b", "f", 3), ("mag_b", "f", 3))
+_IMU = struct.Struct("<" + "".join(f"{n}{c}" for _, c, n in IMU_FIELDS))
 
 
 @dataclass(frozen=True)
@@ -83,6 +93,39 @@ def encode_frame(seq: int, type_: int, payload: bytes, version: int = VERSION) -
     return head + bytes(payload) + struct.pack("<H", crc16_ccitt(body))
 
 
+def _pack(obj, fields: tuple[tuple[str, str, int], ...], st: struct.Struct) -> bytes:
+    vals: list = []
+    for name, _, n in fields:
+        x = getattr(obj, name)
+        if n == 1:
+            vals.append(x)
+        else:
+            seq = list(np.asarray(x).ravel())
+            if len(seq) != n:
+                raise InputError(f"{name}: {len(seq)} values; expected {n}")
+            vals.extend(seq)
+    return st.pack(*vals)
+
+
+def _unpack(cls, payload: bytes, fields: tuple[tuple[str, str, int], ...], st: struct.Struct,
+            what: str):
+    if len(payload) != st.size:
+        raise InputError(f"{what} payload: {len(payload)} bytes; expected {st.size}")
+    vals = st.unpack(payload)
+    kw: dict = {}
+    i = 0
+    for name, code, n in fields:
+        chunk = vals[i:i + n]
+        i += n
+        if n == 1:
+            kw[name] = chunk[0]
+        elif code == "f":
+            kw[name] = np.array(chunk, dtype=np.float64)
+        else:
+            kw[name] = tuple(chunk)
+    return cls(**kw)
+
+
 @dataclass(frozen=True, eq=False)
 class StateSample:
     """Telemetry payload :data:`T_STATE` (SI; pulses in us)."""
@@ -96,35 +139,29 @@ class StateSample:
     flags: int = 0
 
     def to_payload(self) -> bytes:
-        vals: list = []
-        for name, _, n in STATE_FIELDS:
-            x = getattr(self, name)
-            if n == 1:
-                vals.append(x)
-            else:
-                seq = list(np.asarray(x).ravel())
-                if len(seq) != n:
-                    raise InputError(f"{name}: {len(seq)} values; expected {n}")
-                vals.extend(seq)
-        return _STATE.pack(*vals)
+        return _pack(self, STATE_FIELDS, _STATE)
 
     @classmethod
     def from_payload(cls, payload: bytes) -> StateSample:
-        if len(payload) != _STATE.size:
-            raise InputError(f"state payload: {len(payload)} bytes; expected {_STATE.size}")
-        vals = _STATE.unpack(payload)
-        kw: dict = {}
-        i = 0
-        for name, code, n in STATE_FIELDS:
-            chunk = vals[i:i + n]
-            i += n
-            if n == 1:
-                kw[name] = chunk[0]
-            elif code == "f":
-                kw[name] = np.array(chunk, dtype=np.float64)
-            else:
-                kw[name] = tuple(chunk)
-        return cls(**kw)
+        return _unpack(cls, payload, STATE_FIELDS, _STATE, "state")
+
+
+@dataclass(frozen=True, eq=False)
+class ImuSample:
+    """Telemetry payload :data:`T_IMU`: the readings the estimator got (SI, body axes), the
+    input of ``quadmanip estimate attitude`` (a ground recording replays through it)."""
+
+    t: float
+    gyro_b: np.ndarray = field(default_factory=lambda: np.zeros(3))  #: [rad/s]
+    accel_b: np.ndarray = field(default_factory=lambda: np.zeros(3))  #: [m/s^2]
+    mag_b: np.ndarray = field(default_factory=lambda: np.zeros(3))  #: [T] (NaN: none)
+
+    def to_payload(self) -> bytes:
+        return _pack(self, IMU_FIELDS, _IMU)
+
+    @classmethod
+    def from_payload(cls, payload: bytes) -> ImuSample:
+        return _unpack(cls, payload, IMU_FIELDS, _IMU, "imu")
 
 
 class TelemetryDecoder(FrameScanner[TelemetryFrame]):
