@@ -76,3 +76,28 @@ def test_hil_pulled_servo_port_lands_on_the_pad_and_exits_4(tmp_path, capsys):
     assert "servo" in s["failsafe"] and s["links"]["fc"]["frames"] > 0
     # landed: the pad stopped the descent (or the flight ended while still landing)
     assert "landed" in s["failsafe"] or "still landing" in s["failsafe"]
+
+
+def test_sensor_gate_rejects_what_the_xor_checksum_lets_through():
+    """Two flipped bits in one column of an MSP v1 reply keep its XOR checksum: the gate
+    rejects a reading beyond the sensor's range or jumping beyond what a body can
+    between readings, and re-anchors after ``relock`` rejections in a row."""
+    from quadmanip.flight import SensorGate
+    from quadmanip.links.msp import MspDecoder, MultiWiiUnits, RawImu
+    from quadmanip.sensors import SensorSuite
+
+    units = MultiWiiUnits()
+    level = RawImu(np.array([0.0, 0.0, 9.81]), np.array([0.01, 0.0, 0.0]),
+                   np.array([2e-5, 0.0, -4e-5]))
+    frame = bytearray(level.frame(units).encode())
+    frame[6] ^= 0x40  # accel x high byte, bit 6: +16384 counts (64 g) ...
+    frame[8] ^= 0x40  # ... and the same bit of accel y's high byte: XOR unchanged
+    (got,) = MspDecoder(directions=">!", known_only=True).feed(bytes(frame))
+    bad = RawImu.from_payload(got.payload, units)
+    assert abs(bad.accel_b[0]) > 60 * 9.8  # through the checksum
+    gate = SensorGate(SensorSuite())
+    assert gate.imu(level) and not gate.imu(bad)
+    jump = RawImu(np.array([0.0, 0.0, 9.81 + 20.0]), level.gyro_b, level.mag_b)  # +2 g
+    assert [gate.imu(jump) for _ in range(4)] == [False, False, False, True]  # relock
+    assert gate.altitude(1.0) and not gate.altitude(40.0) and gate.altitude(1.2)
+    assert gate.rejected == 5

@@ -42,7 +42,8 @@ import numpy as np
 
 from ..errors import InputError
 
-__all__ = ["FlightFailsafe", "FlightPorts", "FlightReport", "FlightSoftware", "Landing"]
+__all__ = ["FlightFailsafe", "FlightPorts", "FlightReport", "FlightSoftware", "Landing",
+           "SensorGate"]
 
 
 class FlightFailsafe(Exception):
@@ -100,6 +101,60 @@ class FlightReport:
             out[name] = ({"median": float(np.median(col)), "p95": float(np.percentile(col, 95)),
                           "max": float(col.max())} if col.size else {})
         return out
+
+
+class SensorGate:
+    """Plausibility of the board's readings: what the MSP checksum lets through.
+
+    MSP v1's XOR checksum misses two flipped bits in the same position of two bytes
+    (about 0.3 % of 24-byte replies at 1 % byte errors: ~2 a second at 555 Hz), and
+    a flipped high bit makes a reading of tens of g.  A reading is rejected (the last
+    one held, as for a lost reply) when it lies outside its sensor's full-scale range,
+    or jumps from the last accepted one by more than a body can between two readings
+    (``gyro_step`` rad/s, ``accel_step`` m/s^2, ``alt_step`` m); after ``relock``
+    consecutive jump rejections the reading is accepted (the vehicle really moved while
+    readings were lost).  Measured at 1 % byte errors, before the gate: pitch estimate
+    7 deg off after the preflight, X 8 m.
+    """
+
+    def __init__(self, suite, gyro_step: float = 5.0, accel_step: float = 15.0,
+                 alt_step: float = 5.0, relock: int = 3) -> None:
+        self.gyro_max = 1.01 * suite.gyro.full_scale
+        self.accel_max = 1.01 * suite.accel.full_scale
+        self.mag_max = 1.01 * suite.mag.full_scale
+        self.gyro_step, self.accel_step, self.alt_step = gyro_step, accel_step, alt_step
+        self.relock = relock
+        self._imu = None
+        self._alt = math.nan
+        self._n_imu = self._n_alt = 0
+        self.rejected = 0  #: readings rejected
+
+    def imu(self, r) -> bool:
+        """True if the RawImu ``r`` is plausible (then it becomes the reference)."""
+        g, a, m = r.gyro_b, r.accel_b, r.mag_b
+        ok = (np.all(np.abs(g) <= self.gyro_max) and np.all(np.abs(a) <= self.accel_max)
+              and not np.any(np.abs(m) > self.mag_max))
+        if ok and self._imu is not None and self._n_imu < self.relock:
+            ok = (np.all(np.abs(g - self._imu.gyro_b) <= self.gyro_step)
+                  and np.all(np.abs(a - self._imu.accel_b) <= self.accel_step))
+            self._n_imu = 0 if ok else self._n_imu + 1
+        if ok:
+            self._imu, self._n_imu = r, 0
+        else:
+            self.rejected += 1
+        return bool(ok)
+
+    def altitude(self, z: float) -> bool:
+        """True if the barometer's altitude ``z`` [m] is plausible."""
+        ok = math.isfinite(z)
+        if ok and math.isfinite(self._alt) and self._n_alt < self.relock:
+            ok = abs(z - self._alt) <= self.alt_step
+            self._n_alt = 0 if ok else self._n_alt + 1
+        if ok:
+            self._alt, self._n_alt = z, 0
+        else:
+            self.rejected += 1
+        return ok
 
 
 class Landing:
@@ -286,7 +341,6 @@ class FlightSoftware:
         gps = np.full(5, np.nan)
         baro_dt, mag_dt = 1.0 / self.suite.baro.rate_hz, 1.0 / self.suite.mag.rate_hz
         next_baro = next_mag = -preflight
-        baro = math.nan
         t_prev = math.nan
         opened = []
         t = 0.0
@@ -315,15 +369,37 @@ class FlightSoftware:
         msp_dec, nmea_dec = MspDecoder(directions=">!", known_only=True), NmeaDecoder()
         assembler = FixAssembler(origin)
         land = Landing(self.land_speed)
+        gate = SensorGate(self.suite)
         imu_req = RawImu.request().encode()
         alt_req = Altitude.request().encode()
         # reads block in the port's select (pyserial) for at most a period: no busy poll
         # competing for the two cores and the GIL with the plant and the devices
-        fc.timeout = Tc / scale
         period = Tc / scale
+        fc.timeout = 0.2 * period  # the deadline below is checked at least this often
         wall0 = time.monotonic()
-        last_imu_wall = wall0
-        last_imu = RawImu(np.array([0.0, 0.0, 9.81]), np.zeros(3), np.full(3, np.nan))
+        held = {"imu": RawImu(np.array([0.0, 0.0, 9.81]), np.zeros(3), np.full(3, np.nan)),
+                "wall": wall0, "baro": math.nan}  # the last plausible readings
+        cyc: dict = {"imu": None, "alt": False}  # this cycle's fresh readings
+
+        def take(data: bytes, fresh: bool) -> None:
+            """Decode the board's replies; plausible ones become the held readings, and
+            this cycle's when ``fresh``."""
+            for f in msp_dec.feed(data):
+                if f.direction != ">":
+                    continue
+                if f.cmd == MSP_RAW_IMU:
+                    r = RawImu.from_payload(f.payload, units)
+                    if gate.imu(r):
+                        held["imu"], held["wall"] = r, time.monotonic()
+                        if fresh:
+                            cyc["imu"] = r
+                elif f.cmd == MSP_ALTITUDE:
+                    z = Altitude.from_payload(f.payload, units).altitude
+                    if gate.altitude(z):
+                        held["baro"] = z
+                        if fresh:
+                            cyc["alt"] = True
+
         n_pre = int(round(preflight / Tc))
         n_end = int(math.floor(duration / Tc + 1e-9)) + n_pre
         # the cycle runs in period ``slot`` of wall time and takes its time from it: a late
@@ -344,29 +420,31 @@ class FlightSoftware:
                 start = time.monotonic()
                 try:
                     want_baro = t >= next_baro
+                    # replies that came after the last cycle's deadline are a period old:
+                    # taken as the held readings, so they do not pass for this cycle's
+                    if fc.in_waiting:
+                        take(fc.read(fc.in_waiting), False)
                     fc.write(imu_req + (alt_req if want_baro else b""))
-                    imu = None
-                    got_alt = not want_baro
-                    # a reply lost to a line error is waited for two periods, then the
-                    # cycle holds the last reading; only sensor_timeout without any is fatal
-                    deadline = start + 2 * period
-                    while imu is None or not got_alt:
-                        data = fc.read(fc.in_waiting or 1)
-                        for f in msp_dec.feed(data):
-                            if f.cmd == MSP_RAW_IMU and f.direction == ">":
-                                imu = last_imu = RawImu.from_payload(f.payload, units)
-                                last_imu_wall = time.monotonic()
-                            elif f.cmd == MSP_ALTITUDE and f.direction == ">":
-                                baro = Altitude.from_payload(f.payload, units).altitude
-                                got_alt = True
+                    cyc["imu"], cyc["alt"] = None, not want_baro
+                    # a reply lost to a line error is waited for until 0.7 of the period
+                    # (a reply takes 0.5 ms at 1 Mbaud), then the cycle holds the last
+                    # reading: waiting two periods made every lost reply a late cycle
+                    # (29 % late at 1 % byte errors); only sensor_timeout without any is
+                    # fatal
+                    deadline = start + 0.7 * period
+                    while cyc["imu"] is None or not cyc["alt"]:
+                        take(fc.read(fc.in_waiting or 1), True)
                         if time.monotonic() > deadline:
-                            if imu is None:
-                                rep.imu_timeouts += 1
-                                if (time.monotonic() - last_imu_wall) * scale > self.sensor_timeout:
-                                    raise fail(f"sensor timeout: no MSP_RAW_IMU reply in "
-                                               f"{self.sensor_timeout:.3f} s")
-                                imu = last_imu
                             break  # a lost barometer reply is not fatal
+                    imu = cyc["imu"]
+                    got_alt = cyc["alt"] and want_baro
+                    if imu is None:
+                        rep.imu_timeouts += 1
+                        if (time.monotonic() - held["wall"]) * scale > self.sensor_timeout:
+                            raise fail(f"sensor timeout: no MSP_RAW_IMU reply in "
+                                       f"{self.sensor_timeout:.3f} s")
+                        imu = held["imu"]
+                    baro = held["baro"]
                 except (OSError, serial.SerialException) as exc:
                     raise fail(f"port lost: board (MSP): {type(exc).__name__}: {exc}") from None
                 new_gps = False
@@ -462,7 +540,7 @@ class FlightSoftware:
                 raise fail(f"{land.cause}; still landing at the end (t = {t:.2f} s)")
             return rep
         finally:
-            rep.decoders = {"fc": msp_dec.stats.as_dict(),
+            rep.decoders = {"fc": {**msp_dec.stats.as_dict(), "implausible": gate.rejected},
                             "gps": {**nmea_dec.stats.as_dict(), "fixes": assembler.fixes,
                                     "fixes_without_velocity": assembler.without_velocity}}
             try:
