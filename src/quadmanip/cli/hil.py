@@ -55,7 +55,7 @@ def fly_cmd(
     time_scale: Annotated[float, typer.Option(help="plant seconds per wall second")] = 1.0,
     baud: Annotated[int, typer.Option(help="board and servo baud rate")] = 1_000_000,
     sensor_timeout: Annotated[float, typer.Option(
-        help="plant seconds (wall times --time-scale) without an IMU reply before the "
+        help="seconds of control periods in a row without an IMU reply before the "
              "failsafe")] = 0.2,
 ) -> None:
     """Run the flight loop at the control period against serial ports; a failsafe (sensor
@@ -96,7 +96,7 @@ def hil_cmd(
         help="close device KIND's pty (fc, servo, gps) at plant time T (failsafe test)")] = None,
     seed: Annotated[int, typer.Option(help="seed of the sensor noise and line faults")] = 0,
     sensor_timeout: Annotated[float, typer.Option(
-        help="plant seconds (wall times --time-scale) without an IMU reply before the "
+        help="seconds of control periods in a row without an IMU reply before the "
              "failsafe")] = 0.2,
     preflight: Annotated[float | None, typer.Option(
         help="seconds of estimating at rest before the mission (default: the scenario's "

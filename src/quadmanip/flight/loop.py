@@ -234,8 +234,8 @@ class FlightSoftware:
     time_scale : float
         Plant seconds per wall second (the devices' ``--time-scale``).
     sensor_timeout : float
-        Plant seconds (wall seconds times ``time_scale``) without an IMU reply before
-        the failsafe.
+        Seconds of consecutive control periods without an IMU reply (each period asked
+        and waited) before the failsafe.
     telemetry_every : int
         Cycles between telemetry frames.
     land_speed : float
@@ -380,6 +380,7 @@ class FlightSoftware:
         held = {"imu": RawImu(np.array([0.0, 0.0, 9.81]), np.zeros(3), np.full(3, np.nan)),
                 "wall": wall0, "baro": math.nan}  # the last plausible readings
         cyc: dict = {"imu": None, "alt": False}  # this cycle's fresh readings
+        misses = 0  # consecutive periods without a fresh IMU reading
 
         def take(data: bytes, fresh: bool) -> None:
             """Decode the board's replies; plausible ones become the held readings, and
@@ -439,11 +440,17 @@ class FlightSoftware:
                     imu = cyc["imu"]
                     got_alt = cyc["alt"] and want_baro
                     if imu is None:
+                        # counted in the loop's own periods, each of which asked and waited:
+                        # in wall time a process starved of CPU for a moment (load 12 on
+                        # the 2 cores) read as a dead board
                         rep.imu_timeouts += 1
-                        if (time.monotonic() - held["wall"]) * scale > self.sensor_timeout:
+                        misses += 1
+                        if misses * Tc > self.sensor_timeout:
                             raise fail(f"sensor timeout: no MSP_RAW_IMU reply in "
-                                       f"{self.sensor_timeout:.3f} s")
+                                       f"{misses} periods ({misses * Tc:.3f} s)")
                         imu = held["imu"]
+                    else:
+                        misses = 0
                     baro = held["baro"]
                 except (OSError, serial.SerialException) as exc:
                     raise fail(f"port lost: board (MSP): {type(exc).__name__}: {exc}") from None
