@@ -234,8 +234,8 @@ def test_gps_reports_from_negative_plant_time_and_pairs_position_with_velocity()
     spec = GpsSpec(cep=0.0, sigma_v=0.0, velocity_sigma=0.0)
     dev = GpsDevice(plant, rng=np.random.default_rng(8), spec=spec)
     try:
-        # the model samples latency minus the GGA+RMC wire time before the burst starts
-        assert dev.model_latency == pytest.approx(spec.latency - 145 * 10 / 9600)
+        # the model samples latency minus the burst's wire time before the burst starts
+        assert dev.model_latency == pytest.approx(spec.latency - 185 * 10 / 9600)
         bursts = []
         for t in (-5.0, -4.99, -4.5, -4.0):
             clock[0] = 100.0 + t

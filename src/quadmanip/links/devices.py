@@ -292,19 +292,19 @@ class GpsDevice(VirtualDevice):
     horizontal velocity as old as the position (its own delay line, as the
     simulator's sensing stage keeps) plus ``spec.velocity_sigma`` noise.
 
-    ``spec.latency`` is the fix's age when the flight software has it: when the RMC
-    (the burst's second sentence, which completes position and velocity) has
-    arrived -- what the in-process sensing stage delivers.  The sentences' own time
-    on the line (GGA + RMC, ~145 bytes: 0.15 s at 9600 baud) is part of it, so the
-    model samples the vehicle ``latency - wire time`` before the burst starts (0 when
-    the wire alone is longer).  Without this the fix reached the estimator 0.36 s
+    ``spec.latency`` is the fix's age when the flight software has it -- what the
+    in-process sensing stage delivers.  The burst's own time on the line is part of
+    it (GGA + RMC + VTG, ~185 bytes: 0.19 s at 9600 baud; the line is
+    store-and-forward, so the burst arrives whole), so the model samples the vehicle
+    ``latency - wire time`` before the burst starts (0 when the wire alone is
+    longer).  Without this the fix reached the estimator 0.36 s
     old while it compensates 0.2 s.  Call :meth:`outage` to make the receiver report
     no fix for a while.
     """
 
-    #: bytes of a GGA + RMC pair as :func:`~.nmea.encode_fix` writes them (measured:
-    #: 70-73 + 74 within km of the origin; the VTG follows, after the fix is complete)
-    GGA_RMC_BYTES: ClassVar[int] = 145
+    #: bytes of a GGA + RMC + VTG burst as :func:`~.nmea.encode_fix` writes them
+    #: (measured: 70-73 + 74 + 40 within km of the origin)
+    BURST_BYTES: ClassVar[int] = 185
 
     kind: ClassVar[str] = "gps"
 
@@ -318,7 +318,7 @@ class GpsDevice(VirtualDevice):
         self.spec = spec or GpsSpec()
         g, self._vel_rng = self._rng.spawn(2)
         self.model_latency = max(0.0, self.spec.latency
-                                 - self.tx.byte_time() * self.GGA_RMC_BYTES)
+                                 - self.tx.byte_time() * self.BURST_BYTES)
         self.gps = Gps(self.spec.model_copy(update={"latency": self.model_latency}), rng=g,
                        push_dt=push_dt)
         self._vline = gps_state(self.model_latency, push_dt)
