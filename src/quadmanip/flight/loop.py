@@ -13,24 +13,37 @@ One cycle, at ``k Tc`` of (scaled) wall time:
    send the joints' reference angles to the SSC-32 as pulse widths (the servos are
    position loops: the controller's joint torques are not sent; the joint angles the
    controller sees are the commanded ones -- the SSC-32 has no angle feedback);
-5. a telemetry frame every ``telemetry_every`` cycles.
+5. telemetry every ``telemetry_every`` cycles: a state frame and an IMU frame.
 
-A cycle that ends after its period is late (counted).  A sensor timeout or a port that
-fails raises :class:`FlightFailsafe` with the cause; the loop then sends idle pulses if
-the board's port still works (the plant has no ground yet: "land" is motors idle).
+A cycle that ends after its period is late (counted); a late cycle's missed periods
+are skipped, and the loop's clock (the estimator's ``dt``, the mission time) is the
+period's, so the mission keeps pace with the plant.
+
+Failsafes (:class:`FlightFailsafe`, exit code 4 in the CLI, the cause logged):
+
+- the board's port lost, or no MSP_RAW_IMU reply for ``sensor_timeout``: nothing to
+  fly on; motors idle are sent if the port still takes them, and the vehicle falls
+  to the pad (the plant's ground);
+- another link lost (SSC-32, GPS, telemetry): :class:`Landing` flies the vehicle
+  down onto the pad on the IMU and what is left of the estimate, then motors idle.
+
+GPS fixes: :class:`~quadmanip.links.nmea.FixAssembler` pairs each GGA with its
+RMC (or VTG); an outage (no fix) is not a failsafe: the estimator coasts.
 """
 
 from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..errors import InputError
 
-__all__ = ["FlightFailsafe", "FlightPorts", "FlightReport", "FlightSoftware"]
+__all__ = ["FlightFailsafe", "FlightPorts", "FlightReport", "FlightSoftware", "Landing",
+           "SensorGate"]
 
 
 class FlightFailsafe(Exception):
@@ -66,11 +79,148 @@ class FlightReport:
     gps_fixes: int = 0
     telemetry_frames: int = 0
     not_ready: int = 0  #: mission cycles without a finite estimate (nothing commanded)
+    stopped: bool = False  #: ended early by ``run(stop=...)``
+    #: the flight side's decoders, by port kind (``fc``: MSP replies, ``gps``: NMEA and
+    #: the fixes assembled): DecoderStats counts
+    decoders: dict[str, dict[str, int]] = field(default_factory=dict)
     x_hat: list[np.ndarray] = field(default_factory=list, repr=False)
+    #: per cycle, wall seconds: (sensor reads incl. waiting for the replies, the rest of
+    #: the cycle, start after the period's due time)
+    timing: list[tuple[float, float, float]] = field(default_factory=list, repr=False)
 
     @property
     def late_fraction(self) -> float:
         return self.late / self.cycles if self.cycles else 0.0
+
+    def timing_summary(self) -> dict[str, dict[str, float]]:
+        """Median, 95th percentile and worst [ms] of each :attr:`timing` column."""
+        a = np.array(self.timing, dtype=np.float64).reshape(-1, 3) * 1e3
+        out = {}
+        for j, name in enumerate(("read_ms", "compute_ms", "start_delay_ms")):
+            col = a[:, j]
+            out[name] = ({"median": float(np.median(col)), "p95": float(np.percentile(col, 95)),
+                          "max": float(col.max())} if col.size else {})
+        return out
+
+
+class SensorGate:
+    """Plausibility of the board's readings: what the MSP checksum lets through.
+
+    MSP v1's XOR checksum misses two flipped bits in the same position of two bytes
+    (about 0.3 % of 24-byte replies at 1 % byte errors: ~2 a second at 555 Hz), and
+    a flipped high bit makes a reading of tens of g.  A reading is rejected (the last
+    one held, as for a lost reply) when it lies outside its sensor's full-scale range,
+    or jumps from the last accepted one by more than a body can between two readings
+    (``gyro_step`` rad/s, ``accel_step`` m/s^2, ``alt_step`` m); after ``relock``
+    consecutive jump rejections the reading is accepted (the vehicle really moved while
+    readings were lost).  Measured at 1 % byte errors, before the gate: pitch estimate
+    7 deg off after the preflight, X 8 m.
+    """
+
+    def __init__(self, suite, gyro_step: float = 5.0, accel_step: float = 15.0,
+                 alt_step: float = 5.0, relock: int = 3) -> None:
+        self.gyro_max = 1.01 * suite.gyro.full_scale
+        self.accel_max = 1.01 * suite.accel.full_scale
+        self.mag_max = 1.01 * suite.mag.full_scale
+        self.gyro_step, self.accel_step, self.alt_step = gyro_step, accel_step, alt_step
+        self.relock = relock
+        self._imu = None
+        self._alt = math.nan
+        self._n_imu = self._n_alt = 0
+        self.rejected = 0  #: readings rejected
+
+    def imu(self, r) -> bool:
+        """True if the RawImu ``r`` is plausible (then it becomes the reference)."""
+        g, a, m = r.gyro_b, r.accel_b, r.mag_b
+        ok = (np.all(np.abs(g) <= self.gyro_max) and np.all(np.abs(a) <= self.accel_max)
+              and not np.any(np.abs(m) > self.mag_max))
+        if ok and self._imu is not None and self._n_imu < self.relock:
+            ok = (np.all(np.abs(g - self._imu.gyro_b) <= self.gyro_step)
+                  and np.all(np.abs(a - self._imu.accel_b) <= self.accel_step))
+            self._n_imu = 0 if ok else self._n_imu + 1
+        if ok:
+            self._imu, self._n_imu = r, 0
+        else:
+            self.rejected += 1
+        return bool(ok)
+
+    def altitude(self, z: float) -> bool:
+        """True if the barometer's altitude ``z`` [m] is plausible."""
+        ok = math.isfinite(z)
+        if ok and math.isfinite(self._alt) and self._n_alt < self.relock:
+            ok = abs(z - self._alt) <= self.alt_step
+            self._n_alt = 0 if ok else self._n_alt + 1
+        if ok:
+            self._alt, self._n_alt = z, 0
+        else:
+            self.rejected += 1
+        return ok
+
+
+class Landing:
+    """The land failsafe: hold the horizontal position and heading, descend, detect the pad.
+
+    Begun when a link other than the board's is lost (servo, GPS, telemetry): the
+    IMU still arrives, so the vehicle can be flown down rather than dropped.  The
+    reference freezes the mission's at the failsafe (arm, heading) with X, Y the
+    estimate then, and ``Z`` descending at ``speed``; touchdown is the pad stopping
+    the descent: the estimate ``touch_gap`` above the descending reference with a
+    vertical speed under ``still_speed`` for ``still_time`` (no pad height is known
+    to the flight software).  Then motors idle.
+    """
+
+    def __init__(self, speed: float = 0.5, touch_gap: float = 0.3, still_speed: float = 0.15,
+                 still_time: float = 0.5) -> None:
+        if not (0.0 < speed <= 5.0):
+            raise InputError(f"land speed = {speed}: must be in (0, 5] m/s")
+        self.speed, self.touch_gap = float(speed), float(touch_gap)
+        self.still_speed, self.still_time = float(still_speed), float(still_time)
+        self.cause: str | None = None
+        self._t0 = 0.0
+        self._ref0: np.ndarray | None = None
+        self._still = 0.0
+
+    @property
+    def active(self) -> bool:
+        return self.cause is not None
+
+    def begin(self, cause: str, t: float, x_hat: np.ndarray, ref: np.ndarray) -> None:
+        """Start landing at ``t`` (a second cause while landing is ignored)."""
+        from ..signals import NRV, REF_ACC, REF_POS, REF_VEL, RV_X, RV_Y, RV_Z
+        from ..state import IX, IY, IZ
+
+        if self.active:
+            return
+        self.cause, self._t0 = cause, float(t)
+        r = ref.copy()
+        r[REF_VEL:REF_VEL + NRV] = 0.0
+        r[REF_ACC:REF_ACC + NRV] = 0.0
+        for rv, ix in ((RV_X, IX), (RV_Y, IY), (RV_Z, IZ)):
+            if math.isfinite(x_hat[ix]):
+                r[REF_POS + rv] = x_hat[ix]
+        self._ref0 = r
+
+    def reference(self, t: float, ref: np.ndarray) -> None:
+        """The landing reference at ``t`` into ``ref``."""
+        from ..signals import REF_POS, REF_VEL, RV_Z
+
+        assert self._ref0 is not None
+        ref[:] = self._ref0
+        ref[REF_POS + RV_Z] -= self.speed * (t - self._t0)
+        ref[REF_VEL + RV_Z] = -self.speed
+
+    def touched_down(self, t: float, x_hat: np.ndarray, dt: float) -> bool:
+        """True once the pad has held the vehicle ``still_time`` (call every cycle)."""
+        from ..signals import REF_POS, RV_Z
+        from ..state import IZ, XV
+
+        assert self._ref0 is not None
+        z_ref = self._ref0[REF_POS + RV_Z] - self.speed * (t - self._t0)
+        if x_hat[IZ] - z_ref > self.touch_gap and abs(x_hat[XV + IZ]) < self.still_speed:
+            self._still += dt
+        else:
+            self._still = 0.0
+        return self._still >= self.still_time
 
 
 class FlightSoftware:
@@ -84,11 +234,17 @@ class FlightSoftware:
     time_scale : float
         Plant seconds per wall second (the devices' ``--time-scale``).
     sensor_timeout : float
-        Wall seconds to wait for the IMU reply before the failsafe.
+        Seconds of consecutive control periods without an IMU reply (each period asked
+        and waited) before the failsafe.
+    telemetry_every : int
+        Cycles between telemetry frames.
+    land_speed : float
+        Descent rate of the land failsafe [m/s] (:class:`Landing`).
     """
 
     def __init__(self, scenario, ports: FlightPorts, *, time_scale: float = 1.0,
-                 sensor_timeout: float = 0.2, telemetry_every: int = 10) -> None:
+                 sensor_timeout: float = 0.2, telemetry_every: int = 10,
+                 land_speed: float = 0.5) -> None:
         from ..allocation import ROTOR_MODELS, OmegaMixer
         from ..control import make_controller
         from ..sim.engine import prepare
@@ -103,6 +259,8 @@ class FlightSoftware:
         self.scale = float(time_scale)
         self.sensor_timeout = float(sensor_timeout)
         self.telemetry_every = int(telemetry_every)
+        Landing(land_speed)  # validated before any work
+        self.land_speed = float(land_speed)
         prep = prepare(scenario)
         self.params = prep.params
         self.Tc = scenario.sim.control_period
@@ -138,10 +296,13 @@ class FlightSoftware:
                  np.full(5, np.nan), False, np.zeros(NX))
         allocate(self._p, *self._alloc, np.array([10.0, 0, 0, 0]), np.zeros(4), np.zeros(4))
 
-    def run(self, duration: float, preflight: float = 0.0) -> FlightReport:
+    def run(self, duration: float, preflight: float = 0.0,
+            stop: Callable[[], bool] | None = None) -> FlightReport:
         """Fly ``duration`` plant seconds after ``preflight`` seconds of estimating only
         (motors and servos not commanded; the mission clock starts at 0 after it); raises
-        :class:`FlightFailsafe` on a failsafe (the report so far is its ``report``)."""
+        :class:`FlightFailsafe` on a failsafe (the report so far is its ``report``).
+        ``stop()``, checked every cycle, ends the flight early (``hil``: the plant is done,
+        e.g. diverged; :attr:`FlightReport.stopped` is then True)."""
         import serial
 
         from ..allocation._kernels import allocate
@@ -155,10 +316,17 @@ class FlightSoftware:
             RawImu,
             SetMotor,
         )
-        from ..links.nmea import GeoOrigin, NmeaDecoder, fix_from_gga, velocity_from_rmc
+        from ..links.nmea import FixAssembler, GeoOrigin, NmeaDecoder
         from ..links.ssc32 import GroupMove, ServoTarget, angle_to_pulse
         from ..links.step import ServoModel
-        from ..links.telemetry import StateSample, encode_frame
+        from ..links.telemetry import (
+            FLAG_LANDING,
+            T_IMU,
+            T_STATE,
+            ImuSample,
+            StateSample,
+            encode_frame,
+        )
         from ..signals import C_SIZE, C_U, M_SIZE, M_V, REF_POS, REF_SIZE, RV_TH1, RV_TH2
         from ..state import ITH1, ITH2, NX, UT, UTAU3
 
@@ -173,7 +341,6 @@ class FlightSoftware:
         gps = np.full(5, np.nan)
         baro_dt, mag_dt = 1.0 / self.suite.baro.rate_hz, 1.0 / self.suite.mag.rate_hz
         next_baro = next_mag = -preflight
-        baro = math.nan
         t_prev = math.nan
         opened = []
         t = 0.0
@@ -199,60 +366,112 @@ class FlightSoftware:
             for p in opened:
                 p.close()
             raise InputError(f"port: cannot open ({exc})") from None
-        msp_dec, nmea_dec = MspDecoder(directions=">!"), NmeaDecoder()
+        msp_dec, nmea_dec = MspDecoder(directions=">!", known_only=True), NmeaDecoder()
+        assembler = FixAssembler(origin)
+        land = Landing(self.land_speed)
+        gate = SensorGate(self.suite)
         imu_req = RawImu.request().encode()
         alt_req = Altitude.request().encode()
+        # reads block in the port's select (pyserial) for at most a period: no busy poll
+        # competing for the two cores and the GIL with the plant and the devices
+        period = Tc / scale
+        fc.timeout = 0.2 * period  # the deadline below is checked at least this often
         wall0 = time.monotonic()
-        last_imu_wall = wall0
-        last_imu = RawImu(np.array([0.0, 0.0, 9.81]), np.zeros(3), np.full(3, np.nan))
+        held = {"imu": RawImu(np.array([0.0, 0.0, 9.81]), np.zeros(3), np.full(3, np.nan)),
+                "wall": wall0, "baro": math.nan}  # the last plausible readings
+        cyc: dict = {"imu": None, "alt": False}  # this cycle's fresh readings
+        misses = 0  # consecutive periods without a fresh IMU reading
+
+        def take(data: bytes, fresh: bool) -> None:
+            """Decode the board's replies; plausible ones become the held readings, and
+            this cycle's when ``fresh``."""
+            for f in msp_dec.feed(data):
+                if f.direction != ">":
+                    continue
+                if f.cmd == MSP_RAW_IMU:
+                    r = RawImu.from_payload(f.payload, units)
+                    if gate.imu(r):
+                        held["imu"], held["wall"] = r, time.monotonic()
+                        if fresh:
+                            cyc["imu"] = r
+                elif f.cmd == MSP_ALTITUDE:
+                    z = Altitude.from_payload(f.payload, units).altitude
+                    if gate.altitude(z):
+                        held["baro"] = z
+                        if fresh:
+                            cyc["alt"] = True
+
         n_pre = int(round(preflight / Tc))
-        n = int(math.floor(duration / Tc + 1e-9)) + n_pre
-        slot = 0  # the period this cycle runs in; a late cycle's missed periods are skipped
+        n_end = int(math.floor(duration / Tc + 1e-9)) + n_pre
+        # the cycle runs in period ``slot`` of wall time and takes its time from it: a late
+        # cycle's missed periods are skipped and the clock (estimator dt, mission time)
+        # follows the wall, so the mission does not fall behind the plant
+        slot = 0
+        k = 0
         try:
-            for k in range(n):
-                t = (k - n_pre) * Tc
-                due = wall0 + slot * Tc / scale
+            while slot < n_end:
+                if stop is not None and stop():
+                    rep.stopped = True
+                    break
+                t = (slot - n_pre) * Tc
+                due = wall0 + slot * period
                 now = time.monotonic()
                 if due > now:
                     time.sleep(due - now)
+                start = time.monotonic()
                 try:
                     want_baro = t >= next_baro
+                    # replies that came after the last cycle's deadline are a period old:
+                    # taken as the held readings, so they do not pass for this cycle's
+                    if fc.in_waiting:
+                        take(fc.read(fc.in_waiting), False)
                     fc.write(imu_req + (alt_req if want_baro else b""))
-                    imu = None
-                    got_alt = not want_baro
-                    # a reply lost to a line error is waited for two periods, then the
-                    # cycle holds the last reading; only sensor_timeout without any is fatal
-                    deadline = time.monotonic() + 2 * Tc / scale
-                    while imu is None or not got_alt:
-                        data = fc.read(fc.in_waiting or 1)
-                        for f in msp_dec.feed(data):
-                            if f.cmd == MSP_RAW_IMU and f.direction == ">":
-                                imu = last_imu = RawImu.from_payload(f.payload, units)
-                                last_imu_wall = time.monotonic()
-                            elif f.cmd == MSP_ALTITUDE and f.direction == ">":
-                                baro = Altitude.from_payload(f.payload, units).altitude
-                                got_alt = True
+                    cyc["imu"], cyc["alt"] = None, not want_baro
+                    # a reply lost to a line error is waited for until 0.7 of the period
+                    # (a reply takes 0.5 ms at 1 Mbaud), then the cycle holds the last
+                    # reading: waiting two periods made every lost reply a late cycle
+                    # (29 % late at 1 % byte errors); only sensor_timeout without any is
+                    # fatal
+                    deadline = start + 0.7 * period
+                    while cyc["imu"] is None or not cyc["alt"]:
+                        take(fc.read(fc.in_waiting or 1), True)
                         if time.monotonic() > deadline:
-                            if imu is None:
-                                rep.imu_timeouts += 1
-                                if time.monotonic() - last_imu_wall > self.sensor_timeout:
-                                    raise fail(f"sensor timeout: no MSP_RAW_IMU reply in "
-                                               f"{self.sensor_timeout:.3f} s")
-                                imu = last_imu
                             break  # a lost barometer reply is not fatal
-                        if not data:
-                            time.sleep(5e-5)
-                    new_gps = False
-                    if gp.in_waiting:
-                        for msg in nmea_dec.feed(gp.read(gp.in_waiting)):
-                            if msg.msgID == "GGA" and int(msg.quality or 0) > 0:
-                                gps[:3] = fix_from_gga(msg, origin)
-                                new_gps = True
-                                rep.gps_fixes += 1
-                            elif msg.msgID == "RMC" and msg.status == "A":
-                                gps[3:5] = velocity_from_rmc(msg)
+                    imu = cyc["imu"]
+                    got_alt = cyc["alt"] and want_baro
+                    if imu is None:
+                        # counted in the loop's own periods, each of which asked and waited:
+                        # in wall time a process starved of CPU for a moment (load 12 on
+                        # the 2 cores) read as a dead board
+                        rep.imu_timeouts += 1
+                        misses += 1
+                        if misses * Tc > self.sensor_timeout:
+                            raise fail(f"sensor timeout: no MSP_RAW_IMU reply in "
+                                       f"{misses} periods ({misses * Tc:.3f} s)")
+                        imu = held["imu"]
+                    else:
+                        misses = 0
+                    baro = held["baro"]
                 except (OSError, serial.SerialException) as exc:
-                    raise fail(f"port lost: {type(exc).__name__}: {exc}") from None
+                    raise fail(f"port lost: board (MSP): {type(exc).__name__}: {exc}") from None
+                new_gps = False
+                fixes = []
+                if gp is not None:
+                    try:
+                        if gp.in_waiting:
+                            fixes = [assembler.feed(m, t)
+                                     for m in nmea_dec.feed(gp.read(gp.in_waiting))]
+                    except (OSError, serial.SerialException) as exc:
+                        gp = None
+                        land.begin(f"port lost: GPS: {type(exc).__name__}: {exc}", t, x_hat,
+                                   ref)
+                fixes.append(assembler.poll(t))
+                for fix in fixes:
+                    if fix is not None:  # at most one a cycle at 1-10 Hz: the last wins
+                        gps[:] = fix
+                        new_gps = True
+                        rep.gps_fixes += 1
+                read_end = time.monotonic()
                 new_mag = t >= next_mag
                 if new_mag:
                     next_mag += mag_dt
@@ -263,48 +482,74 @@ class FlightSoftware:
                 t_prev = t
                 nav_step(ns, self._ng, dt, imu.gyro_b, imu.accel_b, imu.mag_b, new_mag,
                          baro, new_baro, math.nan, False, gps, new_gps, x_hat)
-                if t < 0.0 or not np.all(np.isfinite(x_hat[:NX])):
-                    # preflight, or the estimator not yet aligned: estimate only
-                    if t >= 0.0:
-                        rep.not_ready += 1
-                    rep.cycles += 1
-                    slot += 1
-                    continue
-                self._ref_fn(self._ref_bundle, t, Tc, ref)
-                th_d = np.array([ref[REF_POS + RV_TH1], ref[REF_POS + RV_TH2]])
-                meas[:NX] = x_hat
-                meas[ITH1], meas[ITH2] = th_d  # commanded joint angles (no servo feedback)
-                meas[M_V + ITH1] = meas[M_V + ITH2] = 0.0
-                self.ctrl.kernel(self.ctrl.cparams, self.ctrl.cstate, self.ctrl.p_nom, t,
-                                 meas, ref, cmd)
-                if not np.all(np.isfinite(cmd)):
-                    raise fail("controller output is not finite")
-                allocate(self._p, *self._alloc, cmd[C_U + UT:C_U + UTAU3 + 1].copy(), pwm,
-                         produced)
-                pw = np.clip(np.round(angle_to_pulse(th_d - offset)), 500, 2500).astype(int)
-                try:
-                    fc.write(SetMotor(tuple(int(round(p)) for p in pwm) + (1000,) * 4)
-                             .frame().encode())
-                    sv.write(GroupMove((ServoTarget(0, int(pw[0])),
-                                        ServoTarget(1, int(pw[1])))).encode())
+                flying = t >= 0.0 and bool(np.all(np.isfinite(x_hat[:NX])))
+                if t >= 0.0 and not flying:
+                    rep.not_ready += 1  # the estimator not yet aligned: estimate only
+                if flying:
+                    if land.active:
+                        land.reference(t, ref)
+                        if land.touched_down(t, x_hat, Tc):
+                            raise fail(f"{land.cause}; landed at t = {t:.2f} s")
+                    else:
+                        self._ref_fn(self._ref_bundle, t, Tc, ref)
+                    th_d = np.array([ref[REF_POS + RV_TH1], ref[REF_POS + RV_TH2]])
+                    meas[:NX] = x_hat
+                    meas[ITH1], meas[ITH2] = th_d  # commanded joint angles (no feedback)
+                    meas[M_V + ITH1] = meas[M_V + ITH2] = 0.0
+                    self.ctrl.kernel(self.ctrl.cparams, self.ctrl.cstate, self.ctrl.p_nom, t,
+                                     meas, ref, cmd)
+                    if not np.all(np.isfinite(cmd)):
+                        raise fail("controller output is not finite")
+                    allocate(self._p, *self._alloc, cmd[C_U + UT:C_U + UTAU3 + 1].copy(), pwm,
+                             produced)
+                    pw = np.clip(np.round(angle_to_pulse(th_d - offset)), 500, 2500).astype(int)
+                    try:
+                        fc.write(SetMotor(tuple(int(round(p)) for p in pwm) + (1000,) * 4)
+                                 .frame().encode())
+                    except (OSError, serial.SerialException) as exc:
+                        raise fail(f"port lost: board (MSP): {type(exc).__name__}: "
+                                   f"{exc}") from None
+                    if sv is not None:
+                        try:
+                            sv.write(GroupMove((ServoTarget(0, int(pw[0])),
+                                                ServoTarget(1, int(pw[1])))).encode())
+                        except (OSError, serial.SerialException) as exc:
+                            sv = None  # the SSC-32 holds its last pulses
+                            land.begin(f"port lost: servo (SSC-32): {type(exc).__name__}: "
+                                       f"{exc}", t, x_hat, ref)
                     if tm is not None and k % self.telemetry_every == 0:
-                        s = StateSample(t, x_hat[:8].copy(), x_hat[8:].copy(),
-                                        tuple(int(round(p)) for p in pwm),
-                                        tuple(int(p) for p in pw), rep.late, 0)
-                        tm.write(encode_frame(rep.telemetry_frames & 0xFFFF, 1, s.to_payload()))
-                        rep.telemetry_frames += 1
-                except (OSError, serial.SerialException) as exc:
-                    raise fail(f"port lost: {type(exc).__name__}: {exc}") from None
+                        smp = StateSample(t, x_hat[:8].copy(), x_hat[8:].copy(),
+                                          tuple(int(round(p)) for p in pwm),
+                                          tuple(int(p) for p in pw), rep.late,
+                                          FLAG_LANDING if land.active else 0)
+                        imu_s = ImuSample(t, imu.gyro_b, imu.accel_b, imu.mag_b)
+                        try:
+                            n_tm = rep.telemetry_frames
+                            tm.write(encode_frame(n_tm & 0xFFFF, T_STATE, smp.to_payload())
+                                     + encode_frame((n_tm + 1) & 0xFFFF, T_IMU,
+                                                    imu_s.to_payload()))
+                            rep.telemetry_frames += 2
+                        except (OSError, serial.SerialException) as exc:
+                            tm = None
+                            land.begin(f"port lost: telemetry: {type(exc).__name__}: {exc}",
+                                       t, x_hat, ref)
+                    rep.x_hat.append(np.concatenate([[t], x_hat]))
                 rep.cycles += 1
-                rep.x_hat.append(np.concatenate([[t], x_hat]))
+                k += 1
                 end = time.monotonic()
+                rep.timing.append((read_end - start, end - read_end, start - due))
                 slot += 1
-                if end > due + Tc / scale:  # overran its period: start the next one now
+                if end > due + period:  # overran its period: start the next one now
                     rep.late += 1
-                    slot = int(math.ceil((end - wall0) * scale / Tc))
+                    slot = max(slot, int(math.ceil((end - wall0) / period)))
             rep.t_end = t
+            if land.active:
+                raise fail(f"{land.cause}; still landing at the end (t = {t:.2f} s)")
             return rep
         finally:
+            rep.decoders = {"fc": {**msp_dec.stats.as_dict(), "implausible": gate.rejected},
+                            "gps": {**nmea_dec.stats.as_dict(), "fixes": assembler.fixes,
+                                    "fixes_without_velocity": assembler.without_velocity}}
             try:
                 fc.write(SetMotor((1000,) * 8).frame().encode())
             except Exception:  # noqa: BLE001 - best effort on a port that may be gone

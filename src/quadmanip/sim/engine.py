@@ -56,7 +56,7 @@ from ._log import (
 from ._sensing import S_ACCEL
 from .columns import COL, SENSOR_COUNT_NAMES
 from .envelope import Envelope, lost_radius
-from .plants import PLANT_KINDS, plant_constants, plant_id
+from .plants import PLANT_KINDS, ground_floor, plant_constants, plant_id
 from .references import reference_id
 from .result import SimResult, divergence
 from .rig import RIG_AXES, rig_gains
@@ -187,7 +187,8 @@ class Engine:
             params, ctrl, x0 = prep.params, prep.controller, prep.x0.copy()
             self.plan, self.events, self.holds = prep.plan, prep.events, prep.holds
             pk = plant_id("arm")
-            pc = plant_constants()
+            pc = plant_constants(z_floor=ground_floor(params, x0, sc.sim.ground,
+                                                      sc.sim.ground_clearance))
             rk = reference_id("plan")
             self._reference = (prep.plan.breaks, prep.plan.coeffs)
             ev = (prep.ev_t, prep.ev_m)
@@ -231,6 +232,7 @@ class Engine:
         self._stored = np.full((-(-self.n_samples // self.every), S_SIZE), np.nan)
         self._log = (self._full, self._stored, self.every)
         self.k = 0
+        self._entry: Callable[..., tuple[int, int, int]] | None = None
         self.status = STATUS_OK
         self._k_end = -1
         self._var = -1
@@ -263,7 +265,13 @@ class Engine:
         chunk = chunk if chunk is not None else max(1, int(round(1.0 / self.Tc)))
         pk, rk, ck = self._kinds
         bundles = self.bundles()
-        run = specialised(_loop.run_chunk, self._kinds, self.k, self.k, *bundles)
+        run = self._entry
+        if run is None:
+            # typing the bundles to find the entry point costs ~0.6 ms (numba.typeof of
+            # nested tuples): 90 % of a one-sample step() in the HIL plant; their types
+            # never change, so the entry point is looked up once per engine
+            run = self._entry = specialised(_loop.run_chunk, self._kinds, self.k, self.k,
+                                            *bundles)
         env = self._envelope if stop_when_lost else None
         while self.k < stop and self.status == STATUS_OK and not self.lost_stop:
             k0 = self.k
