@@ -32,7 +32,11 @@ from quadmanip.sim import default_scenario
 from quadmanip.trajectory import PoseTarget, mission_plan
 
 
-@njit(cache=True)
+# The timing loops below are compiled fresh in each run (no cache=True): numba's
+# cache checks only this file's timestamp, not the package kernels the loops
+# inline, so a cached loop can run an older kernel (it did: a stale _ctrl_loop
+# ran FMRLC with an old parameter layout and divided by zero).
+@njit  # not cached: see the note above the first loop
 def _ctrl_loop(kind, cp, cs, p, meas, refs, n, cmd):
     literally(kind)
     acc = 0.0
@@ -45,7 +49,7 @@ def _ctrl_loop(kind, cp, cs, p, meas, refs, n, cmd):
     return acc
 
 
-@njit(cache=True)
+@njit  # not cached: see the note above the first loop
 def _fd_loop(p, q, v, u, n, out):
     acc = 0.0
     for i in range(n):
@@ -55,7 +59,7 @@ def _fd_loop(p, q, v, u, n, out):
     return acc
 
 
-@njit(cache=True)
+@njit  # not cached: see the note above the first loop
 def _rk4_loop(p, x, u, n, out):
     acc = 0.0
     for i in range(n):
@@ -65,7 +69,7 @@ def _rk4_loop(p, x, u, n, out):
     return acc
 
 
-@njit(cache=True)
+@njit  # not cached: see the note above the first loop
 def _rk4_kane_loop(p, x, u, n, out):
     acc = 0.0
     for i in range(n):

@@ -55,7 +55,11 @@ DT = 0.0018
 OBAR = 300.0
 
 
-@njit(cache=True)
+# The timing loops below are compiled fresh in each run (no cache=True): numba's
+# cache checks only this file's timestamp, not the package kernels the loops
+# inline, so a cached loop can run an older kernel (it did: a stale _ctrl_loop
+# ran FMRLC with an old parameter layout and divided by zero).
+@njit  # not cached: see the note above the first loop
 def _fd_gen(p, x, u, mp, n):
     out = np.empty(8)
     q = x[:8].copy()
@@ -68,7 +72,7 @@ def _fd_gen(p, x, u, mp, n):
     return acc
 
 
-@njit(cache=True)
+@njit  # not cached: see the note above the first loop
 def _fd_kane(p, x, u, mp, n):
     out = np.empty(8)
     q = x[:8].copy()
@@ -81,7 +85,7 @@ def _fd_kane(p, x, u, mp, n):
     return acc
 
 
-@njit(cache=True)
+@njit  # not cached: see the note above the first loop
 def _rk4_gen(p, x, u, mp, n):
     xx = x.copy()
     out = np.empty(16)
@@ -93,7 +97,7 @@ def _rk4_gen(p, x, u, mp, n):
     return acc
 
 
-@njit(cache=True)
+@njit  # not cached: see the note above the first loop
 def _rk4_kane(p, x, u, mp, n):
     xx = x.copy()
     out = np.empty(16)

@@ -36,7 +36,11 @@ from quadmanip.control.fuzzy import (
 )
 
 
-@njit(cache=True)
+# The timing loops below are compiled fresh in each run (no cache=True): numba's
+# cache checks only this file's timestamp, not the package kernels the loops
+# inline, so a cached loop can run an older kernel (it did: a stale _ctrl_loop
+# ran FMRLC with an old parameter layout and divided by zero).
+@njit  # not cached: see the note above the first loop
 def _dflc_loop(e, c, method, ai, aj, am, work):
     acc = 0.0
     for k in range(e.size):
@@ -44,7 +48,7 @@ def _dflc_loop(e, c, method, ai, aj, am, work):
     return acc
 
 
-@njit(cache=True)
+@njit  # not cached: see the note above the first loop
 def _rulebase_loop(x1, x2, centres, method, ai, aj, am, work):
     acc = 0.0
     for k in range(x1.size):
@@ -54,7 +58,7 @@ def _rulebase_loop(x1, x2, centres, method, ai, aj, am, work):
     return acc
 
 
-@njit(cache=True)
+@njit  # not cached: see the note above the first loop
 def _fmrlc_steps(x, centres, act, n_act, method, bi, bj, bm, work):
     """``x[k, l, :] = (e, c, y_e, y_c)`` of loop ``l`` at step ``k``; loops 6, 7 are DFLC.
 

@@ -79,7 +79,11 @@ def best(fn, repeats: int = 5) -> float:
     return b
 
 
-@njit(cache=True)
+# The timing loops below are compiled fresh in each run (no cache=True): numba's
+# cache checks only this file's timestamp, not the package kernels the loops
+# inline, so a cached loop can run an older kernel (it did: a stale _ctrl_loop
+# ran FMRLC with an old parameter layout and divided by zero).
+@njit  # not cached: see the note above the first loop
 def _dyn_loop(p, xs, us, mps, obs, dt, n_sub, out):
     acc = 0.0
     x = np.empty(NX)
@@ -94,7 +98,7 @@ def _dyn_loop(p, xs, us, mps, obs, dt, n_sub, out):
     return acc
 
 
-@njit(cache=True)
+@njit  # not cached: see the note above the first loop
 def _ctrl_loop(kind, bundle, Tc, meas, refs, cmd):
     literally(kind)
     acc = 0.0
@@ -104,7 +108,7 @@ def _ctrl_loop(kind, bundle, Tc, meas, refs, cmd):
     return acc
 
 
-@njit(cache=True)
+@njit  # not cached: see the note above the first loop
 def _log_loop(log, xs, refs, cmds, meas, mem):
     for k in range(xs.shape[0]):
         log_sample(log, k, xs[k], refs[k], cmds[k], meas[k], mem, None)

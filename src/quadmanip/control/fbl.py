@@ -80,7 +80,15 @@ FS_THETA_D_PREV = 7
 FS_PHI_D_DOT = 8
 FS_THETA_D_DOT = 9
 FS_STARTED = 10
-FB_NSTATE = 11
+# scratch of one step (written before read every sample; kept in the state so a step
+# allocates nothing: seven small np.empty per sample cost ~0.15 us, 7 % of a sample)
+FS_ETA_DOT = FS_STARTED + 1  # (3,) Euler rates
+FS_VD = FS_ETA_DOT + 3  # (8,) commanded accelerations
+FS_W = FS_VD + 8  # (6,) arm wrench
+FS_R = FS_W + 6  # (9,) R_IB row by row
+FS_M_ARM = FS_R + 9  # (4,) 2x2 joint-space inertia
+FS_N_ARM = FS_M_ARM + 4  # (2,) joint bias
+FB_NSTATE = FS_N_ARM + 2
 
 _L_Z, _L_PHI, _L_THETA, _L_PSI, _L_TH1, _L_TH2 = range(6)
 
@@ -140,7 +148,7 @@ def fbl_step(cp, cs, p, t, meas, ref, cmd):
     v = meas[M_V:M_V + 8]
     om = meas[M_OMEGA:M_OMEGA + 4]
     obar = om[0] - om[1] + om[2] - om[3]
-    eta_dot = np.empty(3)
+    eta_dot = cs[FS_ETA_DOT:FS_ETA_DOT + 3]
     euler_rates(q[IPHI], q[ITHETA], v[IPHI:IPSI + 1], eta_dot)
     phi, theta, psi = q[IPHI], q[ITHETA], q[IPSI]
     m = p[P_M]
@@ -169,26 +177,29 @@ def fbl_step(cp, cs, p, t, meas, ref, cmd):
     u_2 = (ref[REF_ACC + RV_TH2] + cp[FB_KP + _L_TH2] * e2 + cp[FB_KD + _L_TH2] * e2d
            + cp[FB_KI + _L_TH2] * cs[FS_INT + _L_TH2])
     # arm wrench at the commanded translational and joint accelerations (nominal model)
-    vd = np.zeros(8)
+    vd = cs[FS_VD:FS_VD + 8]
     vd[0] = xdd_c
     vd[1] = ydd_c
     vd[2] = u_z
+    vd[3] = 0.0
+    vd[4] = 0.0
+    vd[5] = 0.0
     vd[6] = u_1
     vd[7] = u_2
-    w = np.empty(6)
+    w = cs[FS_W:FS_W + 6]
     # the nominal arm's terms at this state, once for the three uses below (they do not
     # depend on the accelerations): 2.2 -> 1.0 us per FBL sample (bench_mission)
     terms = arm_terms_kernel(p, q, v, 0.0)
     wrench_from_terms(terms, v, vd, w)
-    R = np.empty((3, 3))
+    R = cs[FS_R:FS_R + 9].reshape((3, 3))
     rot_zyx(phi, theta, psi, R)
-    f_i = np.empty(3)
-    for i in range(3):
-        f_i[i] = R[i, 0] * w[0] + R[i, 1] * w[1] + R[i, 2] * w[2]
+    f_i0 = R[0, 0] * w[0] + R[0, 1] * w[1] + R[0, 2] * w[2]
+    f_i1 = R[1, 0] * w[0] + R[1, 1] * w[1] + R[1, 2] * w[2]
+    f_i2 = R[2, 0] * w[0] + R[2, 1] * w[1] + R[2, 2] * w[2]
     # nonholonomic constraints (Eqs. sin_ph, tan_th), with the division by m
-    ax = xdd_c - f_i[0] / m
-    ay = ydd_c - f_i[1] / m
-    az = u_z + g - f_i[2] / m
+    ax = xdd_c - f_i0 / m
+    ay = ydd_c - f_i1 / m
+    az = u_z + g - f_i2 / m
     na = math.sqrt(ax * ax + ay * ay + az * az)
     cpsi, spsi = math.cos(psi), math.sin(psi)
     tilt = cp[FB_TILT_MAX]
@@ -201,7 +212,7 @@ def fbl_step(cp, cs, p, t, meas, ref, cmd):
     # is never negative (rotors cannot pull).
     ctilt = math.cos(phi) * math.cos(theta)
     cmin = math.cos(tilt) * math.cos(tilt)
-    thrust = (m * u_z + m * g - f_i[2]) / (ctilt if ctilt > cmin else cmin)
+    thrust = (m * u_z + m * g - f_i2) / (ctilt if ctilt > cmin else cmin)
     if thrust < 0.0:
         thrust = 0.0
     # filtered derivative of phi_d, theta_d; no kick on the first sample
@@ -232,8 +243,8 @@ def fbl_step(cp, cs, p, t, meas, ref, cmd):
     tau2 = t2 - w[4]
     tau3 = t3 - w[5]
     # joints (Eqs. FBLquadmanp_Tm1-Tm2) with the 2x2 coupling
-    M_arm = np.empty((2, 2))
-    N_arm = np.empty(2)
+    M_arm = cs[FS_M_ARM:FS_M_ARM + 4].reshape((2, 2))
+    N_arm = cs[FS_N_ARM:FS_N_ARM + 2]
     joint_terms_from_terms(terms, v, vd[:6], M_arm, N_arm)
     tj1 = M_arm[0, 0] * u_1 + M_arm[0, 1] * u_2 - N_arm[0]
     tj2 = M_arm[1, 0] * u_1 + M_arm[1, 1] * u_2 - N_arm[1]
