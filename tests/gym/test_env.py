@@ -64,6 +64,24 @@ def test_observation_finite_after_termination():
     assert term and info["status"] != "ok" and "summary" in info
 
 
+def test_info_summary_off_same_episode():
+    # info_summary=False leaves the summary out and nothing else changes
+    acts = np.ones((500, 6))
+    on = _rollout(gym.make(REACH, action="wrench", lost_distance=0.5, **FAST), 1, acts)
+    env = gym.make(REACH, action="wrench", lost_distance=0.5, info_summary=False, **FAST)
+    off = _rollout(env, 1, acts)
+    assert len(on) == len(off) and on[-1][-2] == 1.0  # terminated
+    for x, y in zip(on, off, strict=True):
+        np.testing.assert_array_equal(x, y)
+    env.reset(seed=1)
+    info: dict = {}
+    for a in acts:
+        *_, term, trunc, info = env.step(a)
+        if term or trunc:
+            break
+    assert info["status"] != "ok" and "summary" not in info
+
+
 def test_residual_zero_equals_simulate():
     env = gym.make(REACH, action="residual", controller="fmrlc", action_repeat=50)
     # the second episode flies the controller the first one used (reused, reset):
@@ -99,6 +117,7 @@ def test_invalid_actions_named():
     ({"controller": "pid"}, "controller = 'pid'"),
     ({"reward_weights": {"speed": 1.0}}, "unknown term 'speed'"),
     ({"action_repeat": 0}, "action_repeat = 0"),
+    ({"info_summary": "no"}, "info_summary = 'no'"),
     ({"randomize": {"body.mass": {"uniform": [1, 2]}}}, "'mass'"),
     ({"randomize": {"body.m": {"beta": [1, 2]}}}, "unknown distribution 'beta'"),
     ({"knobs": {"targets": (1, 1), "bogus": 1}}, "bogus"),

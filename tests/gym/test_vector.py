@@ -21,13 +21,16 @@ OPTS = {"action": "wrench", "action_repeat": 10, "time_limit": 0.5, "lost_distan
 N_ENVS, N_STEPS = (int(v) for v in os.environ.get("QUADMANIP_GYM_VEC", "3x120").split("x"))
 
 
-@pytest.mark.parametrize(("batched", "parallel", "mode"), [
-    (True, False, "next_step"), (True, True, "next_step"), (False, None, "next_step"),
-    (True, False, "same_step"), (False, None, "same_step")])
-def test_vector_equals_sync(batched, parallel, mode):
+@pytest.mark.parametrize(("batched", "parallel", "mode", "summary"), [
+    (True, False, "next_step", True), (True, True, "next_step", True),
+    (False, None, "next_step", True), (True, False, "same_step", True),
+    (False, None, "same_step", True), (True, False, "next_step", False),
+    (True, False, "same_step", False)])
+def test_vector_equals_sync(batched, parallel, mode, summary):
+    opts = OPTS | {"info_summary": summary}
     ours = make_vec("quadmanip/EEReach-v0", N_ENVS, batched=batched, parallel=parallel,
-                    autoreset_mode=mode, **OPTS)
-    ref = SyncVectorEnv([lambda: gym.make("quadmanip/EEReach-v0", **OPTS)
+                    autoreset_mode=mode, **opts)
+    ref = SyncVectorEnv([lambda: gym.make("quadmanip/EEReach-v0", **opts)
                          for _ in range(N_ENVS)],
                         autoreset_mode=AutoresetMode[mode.upper()])
     o1, _ = ours.reset(seed=11)
@@ -37,7 +40,7 @@ def test_vector_equals_sync(batched, parallel, mode):
     e0 = ours.envs[0]
     t0, t1 = e0.limits.thrust
     hover = 2 * (e0.params.total_mass * e0.params.environment.g - t0) / (t1 - t0) - 1
-    n_term = n_trunc = 0
+    n_term = n_trunc = n_summ = 0
     for _ in range(N_STEPS):
         a = rng.uniform(-1, 1, (N_ENVS, 6)).astype(np.float32)
         a[0] = 0.0  # env 0 hovers (its episodes are truncated), the others crash
@@ -49,6 +52,8 @@ def test_vector_equals_sync(batched, parallel, mode):
         assert r1[4].keys() == r2[4].keys()
         for k in ("t", "ee_pos_err", "ee_rot_err", "status", "_t", "_status"):
             np.testing.assert_array_equal(r1[4][k], r2[4][k])
+        assert summary or ("summary" not in r1[4]
+                           and "summary" not in r1[4].get("final_info", {}))
         if "summary" in r2[4]:
             np.testing.assert_array_equal(r1[4]["_summary"], r2[4]["_summary"])
             np.testing.assert_array_equal(r1[4]["summary"]["status"],
@@ -61,10 +66,14 @@ def test_vector_equals_sync(batched, parallel, mode):
             assert f1.keys() == f2.keys()
             for k in ("t", "ee_pos_err", "ee_rot_err", "status", "_status"):
                 np.testing.assert_array_equal(f1[k], f2[k])
-            np.testing.assert_array_equal(f1["summary"]["status"], f2["summary"]["status"])
+            if summary:
+                np.testing.assert_array_equal(f1["summary"]["status"],
+                                              f2["summary"]["status"])
+        n_summ += int("summary" in r1[4] or "summary" in r1[4].get("final_info", {}))
         n_term += int(r1[2].sum())
         n_trunc += int(r1[3].sum())
     assert n_term > 0 and n_trunc > 0
+    assert n_summ > 0 if summary else n_summ == 0
     ours.close()
     ref.close()
 

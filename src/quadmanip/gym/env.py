@@ -113,7 +113,7 @@ class QuadmanipEnv(gym.Env[np.ndarray, np.ndarray]):
     envelope check).  ``truncated``: the mission's end or ``time_limit``.  ``info``:
     ``t``, ``ee_pos_err``, ``ee_rot_err``, ``status`` and, at the episode's end,
     ``summary`` (:meth:`quadmanip.sim.SimResult.summary` without the wall time and
-    real-time factor).
+    real-time factor) unless ``info_summary=False``.
 
     Parameters (``gymnasium.make`` keyword arguments)
     ----------
@@ -141,6 +141,13 @@ class QuadmanipEnv(gym.Env[np.ndarray, np.ndarray]):
         Attitude set-point range [rad] (default 0.5).
     lost_distance : float
         The envelope [m] (default 5).
+    info_summary : bool
+        Put the episode's ``summary`` in the last step's ``info`` (default True).
+        False leaves it out: ``info`` then holds only what the step computes anyway
+        (``t``, ``ee_pos_err``, ``ee_rot_err``, ``status``), observations, rewards and
+        flags are unchanged, and an episode's end costs nothing extra (the summary is
+        ~1.7 ms of CPU per episode, ``docs/gym.md``); what a learner that reads no
+        infos wants, and what RotorPy's env returns (no summary).
     render_mode : str, optional
         Accepted for wrappers; nothing is rendered (``quadmanip animate`` renders an
         episode's log).
@@ -151,7 +158,8 @@ class QuadmanipEnv(gym.Env[np.ndarray, np.ndarray]):
     task_knobs: ClassVar[dict[str, Any]] = {}
     _OPTIONS: ClassVar[tuple[str, ...]] = (
         "action", "controller", "reward_weights", "action_repeat", "randomize", "time_limit",
-        "knobs", "horizon", "residual_scale", "max_tilt_d", "lost_distance", "render_mode")
+        "knobs", "horizon", "residual_scale", "max_tilt_d", "lost_distance", "info_summary",
+        "render_mode")
 
     def __init__(self, action: str = "wrench", controller: str = "fmrlc",
                  reward_weights: Mapping[str, float] | None = None, action_repeat: int = 1,
@@ -159,7 +167,8 @@ class QuadmanipEnv(gym.Env[np.ndarray, np.ndarray]):
                  knobs: Mapping[str, Any] | None = None,
                  horizon: Sequence[float] = (0.1, 0.5, 1.0), residual_scale: float = 0.2,
                  max_tilt_d: float = 0.5, lost_distance: float = 5.0,
-                 render_mode: str | None = None, **unknown: Any) -> None:
+                 info_summary: bool = True, render_mode: str | None = None,
+                 **unknown: Any) -> None:
         if unknown:
             raise _err(f"{type(self).__name__}: unknown option {next(iter(unknown))!r} "
                        f"(allowed: {', '.join(self._OPTIONS)})")
@@ -188,6 +197,8 @@ class QuadmanipEnv(gym.Env[np.ndarray, np.ndarray]):
         if time_limit is not None and not (isinstance(time_limit, int | float)
                                            and math.isfinite(time_limit) and time_limit > 0):
             raise _err(f"time_limit = {time_limit!r}: must be a finite number > 0 [s]")
+        if not isinstance(info_summary, bool | np.bool_):
+            raise _err(f"info_summary = {info_summary!r}: must be True or False")
         hz = np.asarray(horizon, dtype=float).ravel()
         if hz.size < 1 or not np.all(np.isfinite(hz)) or np.any(hz < 0):
             raise _err(f"horizon = {horizon!r}: a non-empty list of look-ahead times >= 0 [s]")
@@ -200,6 +211,7 @@ class QuadmanipEnv(gym.Env[np.ndarray, np.ndarray]):
         self.max_tilt_d = float(max_tilt_d)
         self.lost_distance = float(lost_distance)
         self.render_mode = render_mode
+        self.info_summary = bool(info_summary)
         self.knobs = MissionKnobs.make(**(self.task_knobs | dict(knobs or {})
                                           | {"controller": controller}))
         self.params = load_params(self.knobs.params)
@@ -400,7 +412,7 @@ class QuadmanipEnv(gym.Env[np.ndarray, np.ndarray]):
               else STATUS_TEXT.get(code, str(code)))
         info: dict[str, Any] = {"t": eng.t, "ee_pos_err": ep,
                                 "ee_rot_err": er, "status": st}
-        if terminated or truncated:
+        if (terminated or truncated) and self.info_summary:
             info["summary"] = self.summary(st)
         return self._obs32.copy(), reward, terminated, truncated, info
 

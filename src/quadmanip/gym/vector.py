@@ -160,6 +160,10 @@ class QuadmanipVectorEnv(VectorEnv):
         if self.batched and self._plain.all():
             if self._list is None:  # built once every env is on the true state
                 self._list = List([e.bundles() for e in self.envs])
+                # typed List's __setitem__ (an autoreset's new bundles) compiles at its
+                # first use in a process, uncached: ~0.4 s measured; paid here, on the
+                # first step, not at the first episode's end
+                self._list[0] = self._list[0]
                 self._entry = None
             return self._step_batched(a)
         obs, reward, term, trunc = self._arrays()
@@ -221,16 +225,18 @@ class QuadmanipVectorEnv(VectorEnv):
                 infos[key] = arr
                 infos[f"_{key}"] = mask.copy()
         ended = np.flatnonzero(term | trunc)
+        summ = e0.info_summary  # the same options in every env
         if self.autoreset_mode == AutoresetMode.NEXT_STEP:
-            for i in ended:
+            for i in ended if summ else ():
                 infos = self._add_info(infos, {"summary": self.envs[i].summary(
                     LOST if lost[i] else "ok")}, int(i))
             self._autoreset = term | trunc
             return obs, reward, term, trunc, infos
         for i in ended:  # same-step autoreset: as SyncVectorEnv's (final_obs, final_info)
             info = {"t": float(t[i]), "ee_pos_err": float(ep[i]), "ee_rot_err": float(er[i]),
-                    "status": status_txt[i],
-                    "summary": self.envs[i].summary(LOST if lost[i] else "ok")}
+                    "status": status_txt[i]}
+            if summ:
+                info["summary"] = self.envs[i].summary(LOST if lost[i] else "ok")
             infos = self._add_info(infos, {"final_obs": obs[i].copy(), "final_info": info},
                                    int(i))
             infos = self._reset_env(int(i), None, obs, infos)
