@@ -13,9 +13,13 @@ substeps, the full-rate log the episode summary needs); one RotorPy step is 10 m
 (its default 100 Hz) of a 13-state quadrotor with RK4, so simulated seconds per
 second are printed too.  The machine may be shared: each rate is given per wall
 second and per CPU second of this process (``time.process_time``, all threads), with
-the load average.
+the load average.  Our envs run with ``info_summary=False`` (no per-episode summary
+in ``info``: RotorPy's env returns none either; ``--info-summary`` puts it back), and a
+``make_vec serial (info_summary)`` line shows what the summary costs.  ``--burn``
+steps every env (untimed, both sides) first, so the timed window is past the start
+where random-action episodes rarely end yet.
 
-    nice python benchmarks/bench_gym.py [--sizes 1 64 1024] [--steps 2000]
+    nice python benchmarks/bench_gym.py [--sizes 1 64 1024] [--steps 2000] [--burn 0]
 """
 
 from __future__ import annotations
@@ -30,10 +34,13 @@ import numpy as np
 DT_OURS, DT_RP = 1.8e-3, 1e-2
 
 
-def _timed(step: Callable[[np.ndarray], int], acts: np.ndarray) -> tuple[float, float, int]:
-    """(env-steps per wall s, per CPU s, episodes ended) of ``step`` over ``acts``."""
+def _timed(step: Callable[[np.ndarray], int], acts: np.ndarray, burn: int = 0
+           ) -> tuple[float, float, int]:
+    """(env-steps per wall s, per CPU s, episodes ended) of ``step`` over ``acts``
+    after ``1 + burn`` untimed steps (warm: compilation, first-call paths)."""
     n = acts.shape[1] if acts.ndim == 3 else 1
-    step(acts[0])  # warm: compilation, first-call paths
+    for j in range(1 + burn):
+        step(acts[j % len(acts)])
     ends = 0
     w, c = time.perf_counter(), time.process_time()
     for a in acts:
@@ -42,12 +49,13 @@ def _timed(step: Callable[[np.ndarray], int], acts: np.ndarray) -> tuple[float, 
     return n * len(acts) / w, n * len(acts) / c, ends
 
 
-def _ours_env(steps: int) -> tuple[float, float, int]:
+def _ours_env(steps: int, summary: bool, burn: int) -> tuple[float, float, int]:
     import gymnasium as gym
 
     import quadmanip.gym  # noqa: F401
 
-    env = gym.make("quadmanip/EEReach-v0", action="wrench", disable_env_checker=True)
+    env = gym.make("quadmanip/EEReach-v0", action="wrench", info_summary=summary,
+                   disable_env_checker=True)
     env.reset(seed=0)
 
     def step(a: np.ndarray) -> int:
@@ -58,10 +66,11 @@ def _ours_env(steps: int) -> tuple[float, float, int]:
         return 0
 
     acts = np.random.default_rng(0).uniform(-1, 1, (steps, 6)).astype(np.float32)
-    return _timed(step, acts)
+    return _timed(step, acts, burn)
 
 
-def _ours_vec(kind: str, n: int, steps: int) -> tuple[float, float, int]:
+def _ours_vec(kind: str, n: int, steps: int, summary: bool, burn: int
+              ) -> tuple[float, float, int]:
     import gymnasium as gym
     from gymnasium.vector import SyncVectorEnv
 
@@ -69,11 +78,12 @@ def _ours_vec(kind: str, n: int, steps: int) -> tuple[float, float, int]:
 
     if kind == "sync":
         venv = SyncVectorEnv([lambda: gym.make("quadmanip/EEReach-v0", action="wrench",
+                                               info_summary=summary,
                                                disable_env_checker=True)
                               for _ in range(n)])
     else:
         venv = make_vec("quadmanip/EEReach-v0", n, parallel=kind == "parallel",
-                        action="wrench")
+                        action="wrench", info_summary=summary)
     venv.reset(seed=0)
 
     def step(a: np.ndarray) -> int:
@@ -81,12 +91,12 @@ def _ours_vec(kind: str, n: int, steps: int) -> tuple[float, float, int]:
         return int(np.sum(term | trunc))
 
     acts = np.random.default_rng(0).uniform(-1, 1, (steps, n, 6)).astype(np.float32)
-    out = _timed(step, acts)
+    out = _timed(step, acts, burn)
     venv.close()
     return out
 
 
-def _rotorpy(n: int, steps: int, mode: str) -> tuple[float, float, int]:
+def _rotorpy(n: int, steps: int, mode: str, burn: int) -> tuple[float, float, int]:
     import torch
     from rotorpy.learning.quadrotor_environments import QuadrotorEnv
 
@@ -102,11 +112,11 @@ def _rotorpy(n: int, steps: int, mode: str) -> tuple[float, float, int]:
         return int(np.sum(dones))
 
     acts = np.random.default_rng(0).uniform(-1, 1, (steps, n, 4)).astype(np.float32)
-    return _timed(step, acts)
+    return _timed(step, acts, burn)
 
 
-def _fmt(r: tuple[float, float, int]) -> str:
-    return f"{r[0]:9.0f} ({r[1]:9.0f}/cpu-s, {r[2]} ends)"
+def _fmt(r: tuple[float, float, int], n: int, steps: int) -> str:
+    return f"{r[0]:9.0f} ({r[1]:9.0f}/cpu-s, {r[2]} ends: {1e3 * r[2] / (n * steps):.2f}/1000)"
 
 
 def main() -> None:
@@ -114,8 +124,13 @@ def main() -> None:
     ap.add_argument("--sizes", type=int, nargs="+", default=[1, 64, 1024])
     ap.add_argument("--steps", type=int, default=2000,
                     help="steps of each env at 1 env (fewer at larger sizes: n * steps "
-                         "~ 64 * steps / 4)")
+                         "~ 64 * steps / 4, at least 200)")
+    ap.add_argument("--burn", type=int, default=0,
+                    help="untimed steps of every env before the timed ones (both sides)")
+    ap.add_argument("--info-summary", action="store_true",
+                    help="our envs put the episode summary in info (default: not)")
     args = ap.parse_args()
+    summ, burn = args.info_summary, args.burn
     try:
         import numba
         import torch
@@ -125,24 +140,28 @@ def main() -> None:
         raise SystemExit("bench_gym needs rotorpy and torch: pip install 'quadmanip[bench]'"
                          ) from None
     print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs; numba threads "
-          f"{numba.get_num_threads()}; env-steps per wall second (per CPU second, "
-          "episodes ended)")
-    env = _ours_env(args.steps)
-    print(f"quadmanip Env (1 env)  {_fmt(env)}  ({env[0] * DT_OURS:.1f} sim-s/s)")
+          f"{numba.get_num_threads()}; ours with info_summary={summ}; burn-in {burn} "
+          "steps; env-steps per wall second (per CPU second, episodes ended)")
+    env = _ours_env(args.steps, summ, burn)
+    print(f"quadmanip Env (1 env)  {_fmt(env, 1, args.steps)}  "
+          f"({env[0] * DT_OURS:.1f} sim-s/s)")
     for n in args.sizes:
-        steps = max(30, args.steps * 16 // n // 4) if n > 1 else args.steps // 4
-        rp = {m: _rotorpy(n, steps, m) for m in ("cmd_ctbm", "cmd_motor_speeds")}
-        ours = {"SyncVectorEnv": _ours_vec("sync", n, steps),
-                "make_vec serial": _ours_vec("serial", n, steps)}
+        steps = max(200, args.steps * 16 // n // 4) if n > 1 else args.steps // 4
+        rp = {m: _rotorpy(n, steps, m, burn) for m in ("cmd_ctbm", "cmd_motor_speeds")}
+        ours = {"SyncVectorEnv": _ours_vec("sync", n, steps, summ, burn),
+                "make_vec serial": _ours_vec("serial", n, steps, summ, burn)}
         if n >= 64:
-            ours["make_vec parallel"] = _ours_vec("parallel", n, steps)
+            ours["make_vec parallel"] = _ours_vec("parallel", n, steps, summ, burn)
+            if not summ:
+                ours["make_vec serial (info_summary)"] = _ours_vec("serial", n, steps, True,
+                                                                   burn)
         print(f"n = {n}  ({steps} steps, load {os.getloadavg()[0]:.1f})")
         for m, r in rp.items():
-            print(f"  rotorpy {m:17s} {_fmt(r)}")
+            print(f"  rotorpy {m:17s} {_fmt(r, n, steps)}")
         best = max(rp.values(), key=lambda r: r[0])
         best_cpu = max(rp.values(), key=lambda r: r[1])
         for k, r in ours.items():
-            print(f"  {k:25s} {_fmt(r)}   / rotorpy: {r[0] / best[0]:7.1f}x wall, "
+            print(f"  {k:30s} {_fmt(r, n, steps)}   / rotorpy: {r[0] / best[0]:7.1f}x wall, "
                   f"{r[1] / best_cpu[1]:7.1f}x per cpu-s (sim-s ratio "
                   f"{r[0] * DT_OURS / (best[0] * DT_RP):6.2f}x)")
 
