@@ -21,6 +21,7 @@ other types) makes the step use the loop over the environments' own ``step``
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import gymnasium as gym
@@ -147,11 +148,14 @@ class QuadmanipVectorEnv(VectorEnv):
         shape = self.action_space.shape
         if a.shape != shape:
             raise InputError(f"actions: shape {a.shape}, expected {shape}")
-        if not np.all(np.isfinite(a)):
+        # one reduction: a NaN or inf makes the sum non-finite (an overflow of finite
+        # entries too: the element-wise check then finds nothing); the clip to [-1, 1]
+        # is env_step's (and Env.step's on the loop path)
+        if not math.isfinite(float(a.sum())) and not np.all(np.isfinite(a)):
             i, j = (int(v[0]) for v in np.nonzero(~np.isfinite(a)))
             raise InputError(f"actions[{i}, {j}] = {a[i, j]}: must be finite (normalised "
                              "to [-1, 1])")
-        return np.clip(a, -1.0, 1.0)
+        return a
 
     def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
                                           dict[str, Any]]:
