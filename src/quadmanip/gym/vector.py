@@ -14,9 +14,10 @@ whole-array numpy only (action check and map, infos).  Each environment's loop
 position and last finite observation are rows of this env's arrays
 (``QuadmanipEnv.attach``), so nothing is copied per environment; Python per
 environment runs only at an episode's end (its summary; none with the env option
-``info_summary=False``) and at its autoreset (a new mission and engine).  An environment flying the estimator (its sensing bundle has
-other types) makes the step use the loop over the environments' own ``step``
-(``batched=False`` forces it).  Threads: numba's (``NUMBA_NUM_THREADS``).
+``info_summary=False``) and at its autoreset (a new mission and engine).  An
+environment flying the estimator (its sensing bundle has other types) makes the step
+use the loop over the environments' own ``step`` (``batched=False`` forces it).
+Threads: numba's (``NUMBA_NUM_THREADS``).
 """
 
 from __future__ import annotations
