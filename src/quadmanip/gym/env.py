@@ -304,8 +304,7 @@ class QuadmanipEnv(gym.Env[np.ndarray, np.ndarray]):
         """The engine's bundles in ``run_chunk``'s order."""
         e = self.engine
         assert e is not None
-        return (e._clock, e._plant, e._events, e._sense, e._reference, e._ctrl, e._alloc,
-                e._guard, e.mem, e._log)
+        return e.bundles()
 
     def sync_engine(self) -> Engine:
         """Write the loop position kept in the track row into the engine's attributes

@@ -1,4 +1,4 @@
-"""Compiled sensing stage of the simulator: sensors at their own rates -> ``nav_step``.
+"""Compiled sensing stage of the simulator: sensors at their own rates -> the estimator.
 
 Called by the simulation loops at every integration-step instant ``t`` (the loop
 knows the true state only there).  Each sensor ``s`` has a next due time; when
@@ -7,8 +7,10 @@ taken on the first step instant at or after its nominal time, as a polled
 sensor in a fixed-rate loop is: the average rate is exact, the spacing jitters
 by at most one step when the rate does not divide the step rate).  The
 gyro and accelerometer are read together at the gyro's rate (one IMU read);
-every IMU read runs one :func:`quadmanip.estimation.navigation.nav_step` with the
-slower readings taken since the previous IMU read flagged as new.  The
+each slower reading is handed to the estimator as it is taken
+(:func:`quadmanip.estimation.navigation.nav_measure`, by measurement kind), and every
+IMU read runs one :func:`~quadmanip.estimation.navigation.nav_imu`, which consumes
+them.  The
 estimate is kept in the state vector (``ST_XHAT``, layout of
 :mod:`quadmanip.state`) for the controller.
 
@@ -22,10 +24,10 @@ Flat layouts (named offsets below; never index by number):
 
 ``spec``
     the six sensors' spec arrays (``SP_*`` offsets, the ``quadmanip.sensors.specs``
-    layouts), then the sample periods ``SP_PERIOD + s`` for ``s`` in
+    layouts), then the sample rates ``SP_RATE + s`` for ``s`` in
     :data:`SENSOR_ORDER` (the accelerometer's period is the gyro's).
 ``st``
-    next due times, reading counts, pending new-reading flags, last IMU time,
+    next due times, reading counts, last IMU time,
     sensor states (gyro and accelerometer biases, barometer drift), the latest
     readings, the estimate ``x_hat`` (16), the nav state, and last the GPS delay
     line (variable length).
@@ -38,7 +40,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ..estimation.navigation import NNS, nav_step
+from ..estimation.navigation import M_BARO, M_GPS, M_MAG, M_SONAR, NNS, nav_imu, nav_measure
 from ..sensors.models import (
     accel_sample,
     baro_sample,
@@ -49,13 +51,15 @@ from ..sensors.models import (
     mag_sample,
     sonar_sample,
 )
+from ..sensors.schedule import is_due, nominal_time
 from ..sensors.specs import GP_LATENCY, GP_NOISE, NAC, NACS, NBA, NBAS, NGP, NGY, NGYS, NMG, NSO
+from ..sensors.table import N_SENSORS, SENSOR_ORDER
 from ..state import ITH1, ITH2, IX, IY, NX, XV
 
-#: Sensor order (also the order of the noise and count arrays).
-SENSOR_ORDER: tuple[str, ...] = ("gyro", "accel", "mag", "baro", "sonar", "gps")
-S_GYRO, S_ACCEL, S_MAG, S_BARO, S_SONAR, S_GPS = range(6)
-N_SENSORS = 6
+#: Sensor order (also the order of the noise and count arrays): the sensor table's
+#: (:data:`quadmanip.sensors.table.SENSORS`).
+S_GYRO, S_ACCEL, S_MAG, S_BARO, S_SONAR, S_GPS = (SENSOR_ORDER.index(n) for n in (
+    "gyro", "accel", "mag", "baro", "sonar", "gps"))
 
 # ---------------------------------------------------------------- spec layout
 SP_GYRO = 0
@@ -64,16 +68,16 @@ SP_MAG = SP_ACCEL + NAC
 SP_BARO = SP_MAG + NMG
 SP_SONAR = SP_BARO + NBA
 SP_GPS = SP_SONAR + NSO
-SP_PERIOD = SP_GPS + NGP  #: + sensor index: sample period [s]
-SP_GPS_VEL_SIGMA = SP_PERIOD + N_SENSORS  #: GPS velocity noise std [m/s] (< 0: no velocity)
+SP_RATE = SP_GPS + NGP  #: + sensor index: sample rate [Hz] (sensors.schedule)
+SP_GPS_VEL_SIGMA = SP_RATE + N_SENSORS  #: GPS velocity noise std [m/s] (< 0: no velocity)
 SP_LINE_LEN = SP_GPS_VEL_SIGMA + 1  #: length of each GPS delay line in ``st``
 SP_SIZE = SP_LINE_LEN + 1
 
 # ---------------------------------------------------------------- state layout
 ST_NEXT = 0  #: + sensor: next due time [s]
 ST_COUNT = ST_NEXT + N_SENSORS  #: + sensor: readings taken (= next noise row)
-ST_PENDING = ST_COUNT + N_SENSORS  #: + sensor: 1.0 if read since the last IMU read
-ST_T_IMU = ST_PENDING + N_SENSORS  #: time of the last IMU read [s] (NaN: none yet)
+ST_T0 = ST_COUNT + N_SENSORS  #: origin of the schedule (reading 0 of every sensor) [s]
+ST_T_IMU = ST_T0 + 1  #: time of the last IMU read [s] (NaN: none yet)
 ST_GYRO_S = ST_T_IMU + 1  #: gyro state (bias)
 ST_ACCEL_S = ST_GYRO_S + NGYS  #: accelerometer state (bias)
 ST_BARO_S = ST_ACCEL_S + NACS  #: barometer state (drift)
@@ -101,22 +105,24 @@ GPS_VEL_NOISE = 2
 @njit(cache=True)
 def imu_due(st, t):
     """True when the IMU is read at step instant ``t``."""
-    return t >= st[ST_NEXT + S_GYRO] - 1e-9 * (1.0 + abs(t))
+    return is_due(t, st[ST_NEXT + S_GYRO])
 
 
 @njit(cache=True)
 def _due(st, s, t):
-    return t >= st[ST_NEXT + s] - 1e-9 * (1.0 + abs(t))
+    return is_due(t, st[ST_NEXT + s])
 
 
 @njit(cache=True)
 def _advance(st, spec, s, t):
-    """Count reading ``s`` and schedule the next one (nominal times k / rate)."""
+    """Count reading ``s`` and schedule the next one at its nominal instant
+    ``t0 + k / rate`` (:mod:`quadmanip.sensors.schedule`, as ``simulate_sensors``)."""
     st[ST_COUNT + s] += 1.0
-    st[ST_NEXT + s] += spec[SP_PERIOD + s]
+    st[ST_NEXT + s] = nominal_time(st[ST_T0], st[ST_COUNT + s], spec[SP_RATE + s])
     # a step longer than the period would read several at once: refused by the builder
-    if st[ST_NEXT + s] <= t:
-        st[ST_NEXT + s] = t + spec[SP_PERIOD + s]
+    while st[ST_NEXT + s] <= t:
+        st[ST_COUNT + s] += 1.0
+        st[ST_NEXT + s] = nominal_time(st[ST_T0], st[ST_COUNT + s], spec[SP_RATE + s])
 
 
 @njit(cache=True)
@@ -151,7 +157,7 @@ def sense_step(t, q, v, vdot, spec, st, noise, rec, ng):
             r[0] = t
             for i in range(3):
                 r[1 + i] = st[ST_MAG + i]
-            st[ST_PENDING + S_MAG] = 1.0
+            nav_measure(st[ST_NAV:ST_NAV + NNS], M_MAG, st[ST_MAG:ST_MAG + 3])
         _advance(st, spec, S_MAG, t)
     if _due(st, S_BARO, t):
         j = int(st[ST_COUNT + S_BARO])
@@ -160,7 +166,7 @@ def sense_step(t, q, v, vdot, spec, st, noise, rec, ng):
                                       noise[S_BARO][j])
             rec[REC_BARO][j, 0] = t
             rec[REC_BARO][j, 1] = st[ST_BARO]
-            st[ST_PENDING + S_BARO] = 1.0
+            nav_measure(st[ST_NAV:ST_NAV + NNS], M_BARO, st[ST_BARO:ST_BARO + 1])
         _advance(st, spec, S_BARO, t)
     if _due(st, S_SONAR, t):
         j = int(st[ST_COUNT + S_SONAR])
@@ -168,14 +174,14 @@ def sense_step(t, q, v, vdot, spec, st, noise, rec, ng):
             st[ST_SONAR] = sonar_sample(q, spec[SP_SONAR:SP_GPS], noise[S_SONAR][j])
             rec[REC_SONAR][j, 0] = t
             rec[REC_SONAR][j, 1] = st[ST_SONAR]
-            st[ST_PENDING + S_SONAR] = 1.0
+            nav_measure(st[ST_NAV:ST_NAV + NNS], M_SONAR, st[ST_SONAR:ST_SONAR + 1])
         _advance(st, spec, S_SONAR, t)
     if _due(st, S_GPS, t):
         j = int(st[ST_COUNT + S_GPS])
         if j < noise[S_GPS].shape[0]:
             nz = noise[S_GPS][j]
             fix = st[ST_GPS_FIX:ST_GPS_FIX + 5]
-            ok = gps_sample(pline, spec[SP_GPS:SP_PERIOD], t, nz, fix[:3])
+            ok = gps_sample(pline, spec[SP_GPS:SP_RATE], t, nz, fix[:3])
             if not ok:
                 for i in range(5):
                     fix[i] = math.nan
@@ -192,7 +198,7 @@ def sense_step(t, q, v, vdot, spec, st, noise, rec, ng):
             r[0] = t
             for i in range(5):
                 r[1 + i] = fix[i]
-            st[ST_PENDING + S_GPS] = 1.0
+            nav_measure(st[ST_NAV:ST_NAV + NNS], M_GPS, fix)
         _advance(st, spec, S_GPS, t)
     if not imu_due(st, t):
         return False
@@ -211,13 +217,9 @@ def sense_step(t, q, v, vdot, spec, st, noise, rec, ng):
         r[4 + i] = st[ST_ACCEL + i]
     dt = 0.0 if math.isnan(st[ST_T_IMU]) else t - st[ST_T_IMU]
     st[ST_T_IMU] = t
-    nav_step(st[ST_NAV:ST_NAV + NNS], ng, dt, st[ST_GYRO:ST_GYRO + 3], st[ST_ACCEL:ST_ACCEL + 3],
-             st[ST_MAG:ST_MAG + 3], st[ST_PENDING + S_MAG] != 0.0, st[ST_BARO],
-             st[ST_PENDING + S_BARO] != 0.0, st[ST_SONAR], st[ST_PENDING + S_SONAR] != 0.0,
-             st[ST_GPS_FIX:ST_GPS_FIX + 5], st[ST_PENDING + S_GPS] != 0.0,
-             st[ST_XHAT:ST_XHAT + NX])
-    for s in range(2, N_SENSORS):
-        st[ST_PENDING + s] = 0.0
+    # the readings handed over since the last IMU read are consumed here, by kind
+    nav_imu(st[ST_NAV:ST_NAV + NNS], ng, dt, st[ST_GYRO:ST_GYRO + 3], st[ST_ACCEL:ST_ACCEL + 3],
+            st[ST_XHAT:ST_XHAT + NX])
     st[ST_COUNT + S_ACCEL] += 1.0
     _advance(st, spec, S_GYRO, t)
     return True

@@ -25,8 +25,10 @@ from ..allocation import ROTOR_MODELS, OmegaMixer
 from ..control import CompiledController, make_controller
 from ..control.attitude import AttitudeController
 from ..control.external import ExternalController
+from ..estimation.registry import estimator_kind
 from ..params import SystemParams
 from ..params.layout import params_array
+from ..sensors.table import SENSOR_ORDER
 from ..signals import (
     C_SIZE,
     G_POS,
@@ -42,10 +44,19 @@ from ..signals import (
 from ..state import IPHI, ITHETA, IZ, NX, UT
 from ..trajectory import PiecewiseQuintic, PoseTarget, mission_plan
 from . import _loop
-from ._log import F_SIZE, S_PAYLOAD, S_SIZE, STORED_ONLY, assemble, full_table
-from .columns import COL
+from ._log import (
+    F_SIZE,
+    S_PAYLOAD,
+    S_SIZE,
+    STORED_ONLY,
+    assemble,
+    ee_position_error,
+    full_table,
+)
+from ._sensing import S_ACCEL
+from .columns import COL, SENSOR_COUNT_NAMES
 from .envelope import Envelope, lost_radius
-from .plants import PLANT_KINDS, plant_constants, plant_id
+from .plants import PLANT_KINDS, ground_floor, plant_constants, plant_id
 from .references import reference_id
 from .result import SimResult, divergence
 from .rig import RIG_AXES, rig_gains
@@ -54,6 +65,10 @@ from .sensing import build_sensing
 from .summary import EventWindow, HoldWindow
 
 __all__ = ["Engine", "prepare"]
+
+#: The sensors the log counts, in the order of its count columns (all but the
+#: accelerometer, read with the gyro: ``sim._log``).
+COUNTED_SENSORS: tuple[str, ...] = tuple(n for i, n in enumerate(SENSOR_ORDER) if i != S_ACCEL)
 
 
 @dataclass
@@ -172,7 +187,8 @@ class Engine:
             params, ctrl, x0 = prep.params, prep.controller, prep.x0.copy()
             self.plan, self.events, self.holds = prep.plan, prep.events, prep.holds
             pk = plant_id("arm")
-            pc = plant_constants()
+            pc = plant_constants(z_floor=ground_floor(params, x0, sc.sim.ground,
+                                                      sc.sim.ground_clearance))
             rk = reference_id("plan")
             self._reference = (prep.plan.breaks, prep.plan.coeffs)
             ev = (prep.ev_t, prep.ev_m)
@@ -197,7 +213,7 @@ class Engine:
             mem[LM_U + UT] = (params.total_mass * params.environment.g
                               / max(0.1, np.cos(x[IPHI]) * np.cos(x[ITHETA])))
         self.mem = mem
-        est_on = sc.estimator == "dcm"
+        est_on = estimator_kind(sc.estimator).uses_sensors
         sensing = build_sensing(sc.sensors.suite(), sc.sensors.seed, sc.duration, sim.step,
                                 sc.nav_gains(), enabled=est_on, disabled=sc.sensors.disabled,
                                 preflight=sc.sensors.preflight, x0=x)
@@ -216,9 +232,16 @@ class Engine:
         self._stored = np.full((-(-self.n_samples // self.every), S_SIZE), np.nan)
         self._log = (self._full, self._stored, self.every)
         self.k = 0
+        self._entry: Callable[..., tuple[int, int, int]] | None = None
         self.status = STATUS_OK
         self._k_end = -1
         self._var = -1
+        # the in-loop envelope guard of run() (missions only; the rigs have no EE)
+        self._envelope = (Envelope(lost_radius(sc.sim.lost_radius, sc.estimator),
+                                   sc.sim.lost_time, Tc, params)
+                          if self._has_arm and not sc.is_rig else None)
+        self._env_k = 0  # samples checked by the guard so far
+        self.lost_stop = False
 
     @property
     def t(self) -> float:
@@ -228,28 +251,58 @@ class Engine:
     @property
     def done(self) -> bool:
         """True when the scenario's end is reached or the loop stopped."""
-        return self.k >= self.n_samples or self.status != STATUS_OK
+        return self.k >= self.n_samples or self.status != STATUS_OK or self.lost_stop
 
     def advance(self, n: int | None = None, *, chunk: int | None = None,
-                progress: Callable[[float], None] | None = None) -> int:
+                progress: Callable[[float], None] | None = None,
+                stop_when_lost: bool = False) -> int:
         """Run ``n`` control samples (default: to the end) in chunks of ``chunk``
-        samples (default ~1 simulated second); returns the status."""
+        samples (default ~1 simulated second); returns the status.  With
+        ``stop_when_lost`` the envelope (:mod:`quadmanip.sim.envelope`) is checked after
+        every chunk and the run stops at the end of the chunk in which the vehicle is
+        lost (:attr:`lost_stop` true; the result is the same as flying on)."""
         stop = self.n_samples if n is None else min(self.n_samples, self.k + int(n))
         chunk = chunk if chunk is not None else max(1, int(round(1.0 / self.Tc)))
         pk, rk, ck = self._kinds
-        bundles = (self._clock, self._plant, self._events, self._sense, self._reference,
-                   self._ctrl, self._alloc, self._guard, self.mem, self._log)
-        run = specialised(_loop.run_chunk, self._kinds, self.k, self.k, *bundles)
-        while self.k < stop and self.status == STATUS_OK:
-            k1 = min(stop, self.k + chunk)
-            status, k_end, var = run(pk, rk, ck, self.k, k1, *bundles)
-            self.status, self._k_end, self._var = status, k_end, var
+        bundles = self.bundles()
+        run = self._entry
+        if run is None:
+            # typing the bundles to find the entry point costs ~0.6 ms (numba.typeof of
+            # nested tuples): 90 % of a one-sample step() in the HIL plant; their types
+            # never change, so the entry point is looked up once per engine
+            run = self._entry = specialised(_loop.run_chunk, self._kinds, self.k, self.k,
+                                            *bundles)
+        env = self._envelope if stop_when_lost else None
+        while self.k < stop and self.status == STATUS_OK and not self.lost_stop:
+            k0 = self.k
+            k1 = min(stop, k0 + chunk)
+            status, k_end, var = run(pk, rk, ck, k0, k1, *bundles)
+            self.finish(status, k_end, var, k1)
             if progress is not None:
                 progress(min(1.0, k1 / self.n_samples))
             if status != STATUS_OK:
                 break
-            self.k = k1
+            if env is not None:
+                # the EE error of the samples not yet checked, as the log computes it
+                k_env = self._env_k
+                err = ee_position_error(self._full[k_env:k1], self._p_true)
+                self._env_k = k1
+                self.lost_stop = env.first_exit(err, k_env) is not None
         return self.status
+
+    def bundles(self) -> tuple[Any, ...]:
+        """The vehicle's bundles in :func:`~quadmanip.sim._loop.run_chunk`'s order
+        (clock, plant, events, sensing, reference, controller, alloc, guard, mem, log):
+        live arrays, which the loop mutates."""
+        return (self._clock, self._plant, self._events, self._sense, self._reference,
+                self._ctrl, self._alloc, self._guard, self.mem, self._log)
+
+    def finish(self, status: int, k_end: int, var: int, k1: int) -> None:
+        """Record what a call of the loop over the bundles up to sample ``k1`` returned
+        (:meth:`advance`, or a compiled batch over many engines)."""
+        self.status, self._k_end, self._var = status, k_end, var
+        if status == STATUS_OK:
+            self.k = k1
 
     def step(self, command: np.ndarray | None = None) -> int:
         """One control sample; with ``external=True`` under ``command`` (C_SIZE,: the
@@ -285,8 +338,8 @@ class Engine:
         return out
 
     def run(self, progress: Callable[[float], None] | None = None) -> SimResult:
-        """Run to the end and return the result."""
-        self.advance(progress=progress)
+        """Run to the end, or until the vehicle is lost, and return the result."""
+        self.advance(progress=progress, stop_when_lost=True)
         return self.result()
 
     def result(self) -> SimResult:
@@ -300,6 +353,7 @@ class Engine:
             status = "diverged"
         log, full = assemble(self._full[:n_keep], self._stored, self.every, self.Tc,
                              self._p_true, self._has_arm)
+        sensor_counts: dict[str, int] | None = None
         if self._has_arm and not sc.is_rig:  # the envelope, over the full-rate EE error
             verdict = Envelope(lost_radius(sc.sim.lost_radius, sc.estimator), sc.sim.lost_time,
                                self.Tc, self.params).update(full, 0, full.shape[0])
@@ -308,7 +362,17 @@ class Engine:
                 same = full is log
                 log = log[log[:, COL["t"]] <= verdict.t + 1e-9 * self.Tc].copy()
                 full = log if same else full[:verdict.k + 1].copy()
+                if self.sensing is not None:
+                    # the readings of the kept samples, not of however far the loop ran
+                    # past the verdict (simulate() stops at the next chunk, a batch at
+                    # the mission's end): the same figure whoever flew it
+                    counts = self.sensing.counts()
+                    last = log[-1]
+                    for name, col in zip(COUNTED_SENSORS, SENSOR_COUNT_NAMES, strict=True):
+                        counts[name] = int(last[COL[col]])
+                    counts["accel"] = counts["gyro"]  # read with the gyro
+                    sensor_counts = counts
         wall = time.perf_counter() - self._t_start
         return SimResult(status, msg, log, sc, self.params, self.plan, wall,  # type: ignore[arg-type]
                          self.events, self.holds, self.sensing,
-                         None if full is log else full)
+                         None if full is log else full, sensor_counts)

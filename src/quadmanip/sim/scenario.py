@@ -54,6 +54,7 @@ from .._validate import parse_toml, read_text, validation_message
 from ..allocation import ROTOR_MODELS
 from ..control.registry import MISSION_CONTROLLERS as _CONTROLLER_NAMES
 from ..errors import InputError, QuadmanipWarning
+from ..estimation.registry import ESTIMATOR_KINDS, ESTIMATORS
 from ..params import NAMED_SETS, SystemParams, load_params, with_overrides
 from ..sensors import (
     AccelSpec,
@@ -170,6 +171,14 @@ class SimSpec(BaseModel):
                                      "end-effector error stays above it for lost_time ends "
                                      "as lost; None: 1 m (5 m with estimator = \"dcm\")")
     lost_time: Real = Field(2.0, gt=0, description="s outside the envelope before lost")
+    ground: Real | Literal["none"] | None = Field(
+        None, description="height of the pad in {I}, m (the vehicle's legs reach as deep as "
+        "the hanging arm's tip at the start); None: ground_clearance below that tip; "
+        "\"none\": no ground (docs/hardware.md)")
+    ground_clearance: Real = Field(
+        0.5, ge=0, le=1e4, description="m, the default pad's depth below the hanging arm's "
+        "tip at the start (0: the vehicle starts standing on the pad); 0.5 m is deeper than "
+        "the deepest dip of the built-in missions (0.15 m, thesis_dcm with fmrlc)")
 
     @model_validator(mode="after")
     def _divides(self) -> SimSpec:
@@ -264,9 +273,8 @@ class Scenario(BaseModel):
     sim: SimSpec = Field(default_factory=SimSpec)
     gains: dict[str, Any] = Field(default_factory=dict,
                                   description="overrides of the controller's gains record")
-    estimator: Literal["none", "dcm"] = Field(
-        "none", description='"none": controllers get the true state; "dcm": the estimate '
-                            "from the simulated sensors")
+    estimator: Literal[ESTIMATORS] = Field(  # type: ignore[valid-type]
+        "none", description="; ".join(f'"{k.name}": {k.description}' for k in ESTIMATOR_KINDS))
     sensors: SensorsSpec = Field(default_factory=SensorsSpec)
     estimator_gains: dict[str, Any] = Field(
         default_factory=dict, description="overrides of quadmanip.estimation.NavGains")
