@@ -13,14 +13,16 @@ each controller's command, the engine's chunk, observation, flags, reward), arou
 whole-array numpy only (action check and map, infos).  Each environment's loop
 position and last finite observation are rows of this env's arrays
 (``QuadmanipEnv.attach``), so nothing is copied per environment; Python per
-environment runs only at an episode's end (its summary) and at its autoreset (a new
-mission and engine).  An environment flying the estimator (its sensing bundle has
-other types) makes the step use the loop over the environments' own ``step``
-(``batched=False`` forces it).  Threads: numba's (``NUMBA_NUM_THREADS``).
+environment runs only at an episode's end (its summary; none with the env option
+``info_summary=False``) and at its autoreset (a new mission and engine).  An
+environment flying the estimator (its sensing bundle has other types) makes the step
+use the loop over the environments' own ``step`` (``batched=False`` forces it).
+Threads: numba's (``NUMBA_NUM_THREADS``).
 """
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import gymnasium as gym
@@ -147,11 +149,14 @@ class QuadmanipVectorEnv(VectorEnv):
         shape = self.action_space.shape
         if a.shape != shape:
             raise InputError(f"actions: shape {a.shape}, expected {shape}")
-        if not np.all(np.isfinite(a)):
+        # one reduction: a NaN or inf makes the sum non-finite (an overflow of finite
+        # entries too: the element-wise check then finds nothing); the clip to [-1, 1]
+        # is env_step's (and Env.step's on the loop path)
+        if not math.isfinite(float(a.sum())) and not np.all(np.isfinite(a)):
             i, j = (int(v[0]) for v in np.nonzero(~np.isfinite(a)))
             raise InputError(f"actions[{i}, {j}] = {a[i, j]}: must be finite (normalised "
                              "to [-1, 1])")
-        return np.clip(a, -1.0, 1.0)
+        return a
 
     def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
                                           dict[str, Any]]:
@@ -160,6 +165,10 @@ class QuadmanipVectorEnv(VectorEnv):
         if self.batched and self._plain.all():
             if self._list is None:  # built once every env is on the true state
                 self._list = List([e.bundles() for e in self.envs])
+                # typed List's __setitem__ (an autoreset's new bundles) compiles at its
+                # first use in a process, uncached: ~0.4 s measured; paid here, on the
+                # first step, not at the first episode's end
+                self._list[0] = self._list[0]
                 self._entry = None
             return self._step_batched(a)
         obs, reward, term, trunc = self._arrays()
@@ -221,16 +230,18 @@ class QuadmanipVectorEnv(VectorEnv):
                 infos[key] = arr
                 infos[f"_{key}"] = mask.copy()
         ended = np.flatnonzero(term | trunc)
+        summ = e0.info_summary  # the same options in every env
         if self.autoreset_mode == AutoresetMode.NEXT_STEP:
-            for i in ended:
+            for i in ended if summ else ():
                 infos = self._add_info(infos, {"summary": self.envs[i].summary(
                     LOST if lost[i] else "ok")}, int(i))
             self._autoreset = term | trunc
             return obs, reward, term, trunc, infos
         for i in ended:  # same-step autoreset: as SyncVectorEnv's (final_obs, final_info)
             info = {"t": float(t[i]), "ee_pos_err": float(ep[i]), "ee_rot_err": float(er[i]),
-                    "status": status_txt[i],
-                    "summary": self.envs[i].summary(LOST if lost[i] else "ok")}
+                    "status": status_txt[i]}
+            if summ:
+                info["summary"] = self.envs[i].summary(LOST if lost[i] else "ok")
             infos = self._add_info(infos, {"final_obs": obs[i].copy(), "final_info": info},
                                    int(i))
             infos = self._reset_env(int(i), None, obs, infos)
