@@ -148,22 +148,28 @@ def rotor_outputs(p, model, pwm, omega_out, wrench_out):
 
     ``model`` is :data:`ROTOR_OMEGA` or :data:`ROTOR_PWM`.
     """
-    F = np.empty(N_ROTORS)
-    Mm = np.empty(N_ROTORS)
-    for j in range(N_ROTORS):
-        w2 = omega_sq_from_pwm(p, j, pwm[j])
-        omega_out[j] = math.sqrt(w2)
-        if model == ROTOR_OMEGA:
-            F[j] = _r(p, j, R_KF) * w2
-            Mm[j] = _r(p, j, R_KM) * w2
-        else:
-            F[j] = thrust_from_pwm_fit(p, j, pwm[j])
-            Mm[j] = moment_from_pwm_fit(p, j, pwm[j])
+    # four scalars per quantity, not two small arrays: no allocation per call (the loop
+    # calls this every sample)
+    f0, m0 = _rotor_fm(p, model, 0, pwm[0], omega_out)
+    f1, m1 = _rotor_fm(p, model, 1, pwm[1], omega_out)
+    f2, m2 = _rotor_fm(p, model, 2, pwm[2], omega_out)
+    f3, m3 = _rotor_fm(p, model, 3, pwm[3], omega_out)
     d = p[P_D]
-    wrench_out[0] = F[0] + F[1] + F[2] + F[3]
-    wrench_out[1] = d * (F[3] - F[1])
-    wrench_out[2] = d * (F[2] - F[0])
-    wrench_out[3] = -Mm[0] + Mm[1] - Mm[2] + Mm[3]
+    wrench_out[0] = f0 + f1 + f2 + f3
+    wrench_out[1] = d * (f3 - f1)
+    wrench_out[2] = d * (f2 - f0)
+    wrench_out[3] = -m0 + m1 - m2 + m3
+
+
+@njit(cache=True, inline="always")
+def _rotor_fm(p, model, j, pwm_j, omega_out):
+    """Rotor ``j``'s thrust and drag moment at PWM ``pwm_j``; its speed into
+    ``omega_out[j]``."""
+    w2 = omega_sq_from_pwm(p, j, pwm_j)
+    omega_out[j] = math.sqrt(w2)
+    if model == ROTOR_OMEGA:
+        return _r(p, j, R_KF) * w2, _r(p, j, R_KM) * w2
+    return thrust_from_pwm_fit(p, j, pwm_j), moment_from_pwm_fit(p, j, pwm_j)
 
 
 @njit(cache=True)
@@ -182,6 +188,16 @@ def gyro_torque(p, omega, omega_b, out):
 
 @njit(cache=True)
 def allocate(p, model, Einv, G_pwm_inv, A_pwm, wrench, pwm_out, produced_out):
+    """Map a commanded wrench to saturated PWM per rotor (:func:`allocate_into`, the
+    rotor speeds discarded)."""
+    omega = np.empty(N_ROTORS)
+    return allocate_into(p, model, Einv, G_pwm_inv, A_pwm, wrench, pwm_out, produced_out,
+                         omega)
+
+
+@njit(cache=True)
+def allocate_into(p, model, Einv, G_pwm_inv, A_pwm, wrench, pwm_out, produced_out,
+                  omega_out):
     """Map a commanded wrench ``[T, tau1, tau2, tau3]`` to saturated PWM per rotor.
 
     * ``ROTOR_OMEGA``: ``Omega^2 = E^-1 wrench`` (Eq. control_matrix), each rotor's
@@ -190,7 +206,8 @@ def allocate(p, model, Einv, G_pwm_inv, A_pwm, wrench, pwm_out, produced_out):
     * ``ROTOR_PWM``: ``u = G^-1 (U - A)`` (Eq. ui_consig), saturated per rotor.
 
     ``produced_out`` (4,) is the wrench the rotors actually produce at ``pwm_out``
-    (same rotor model).  Returns True when any rotor saturated.
+    (same rotor model), ``omega_out`` (4,) their speeds [rad/s].  Returns True when any
+    rotor saturated.
     """
     sat = False
     for j in range(N_ROTORS):
@@ -207,8 +224,7 @@ def allocate(p, model, Einv, G_pwm_inv, A_pwm, wrench, pwm_out, produced_out):
         if uc != u:
             sat = True
         pwm_out[j] = uc
-    omega = np.empty(N_ROTORS)
-    rotor_outputs(p, model, pwm_out, omega, produced_out)
+    rotor_outputs(p, model, pwm_out, omega_out, produced_out)
     # also saturated where a fit was floored at zero (requested below what a rotor gives)
     for k in range(4):
         if abs(produced_out[k] - wrench[k]) > 1e-9 * (1.0 + abs(wrench[k])):

@@ -8,7 +8,7 @@ import math
 
 from numba import njit
 
-from ..allocation._kernels import allocate, omega_bar, rotor_outputs
+from ..allocation._kernels import allocate_into, omega_bar
 from ..params.layout import N_ROTORS, P_TAU1_MAX, P_TAU2_MAX
 from ..signals import (
     A_PWM,
@@ -97,9 +97,10 @@ def actuate(alloc, p, cmd, mem):
     pwm = act[A_PWM:A_PWM + N_ROTORS]
     wrench = act[A_U + UT:A_U + UTAU3 + 1]
     omega = mem[LM_OMEGA:LM_OMEGA + N_ROTORS]
-    sat_r = allocate(p, model, Einv, G_pwm_inv, A_pwm, cmd[C_U + UT:C_U + UTAU3 + 1], pwm,
-                     wrench)
-    rotor_outputs(p, model, pwm, omega, wrench)
+    # the rotors' wrench and speeds at the PWM come with the allocation (computing them
+    # again here cost a second rotor evaluation per sample)
+    sat_r = allocate_into(p, model, Einv, G_pwm_inv, A_pwm, cmd[C_U + UT:C_U + UTAU3 + 1],
+                          pwm, wrench, omega)
     tj1 = _clip(cmd[C_U + UJ1], p[P_TAU1_MAX])
     tj2 = _clip(cmd[C_U + UJ2], p[P_TAU2_MAX])
     act[A_U + UJ1] = tj1
