@@ -148,17 +148,29 @@ def rotor_outputs(p, model, pwm, omega_out, wrench_out):
 
     ``model`` is :data:`ROTOR_OMEGA` or :data:`ROTOR_PWM`.
     """
-    # four scalars per quantity, not two small arrays: no allocation per call (the loop
-    # calls this every sample)
-    f0, m0 = _rotor_fm(p, model, 0, pwm[0], omega_out)
-    f1, m1 = _rotor_fm(p, model, 1, pwm[1], omega_out)
-    f2, m2 = _rotor_fm(p, model, 2, pwm[2], omega_out)
-    f3, m3 = _rotor_fm(p, model, 3, pwm[3], omega_out)
+    # scalars, not two small arrays: no allocation per call (the loop calls this every
+    # sample); a loop over j, not four calls with constant j (numba compiled the rotor
+    # kernels once per literal index: +1.5 s of cold start); sums in the same order
+    f_sum = 0.0
+    m_sum = 0.0
+    f0 = f1 = f2 = f3 = 0.0
+    for j in range(N_ROTORS):
+        f, m = _rotor_fm(p, model, j, pwm[j], omega_out)
+        f_sum += f
+        m_sum = m_sum - m if j % 2 == 0 else m_sum + m
+        if j == 0:
+            f0 = f
+        elif j == 1:
+            f1 = f
+        elif j == 2:
+            f2 = f
+        else:
+            f3 = f
     d = p[P_D]
-    wrench_out[0] = f0 + f1 + f2 + f3
+    wrench_out[0] = f_sum
     wrench_out[1] = d * (f3 - f1)
     wrench_out[2] = d * (f2 - f0)
-    wrench_out[3] = -m0 + m1 - m2 + m3
+    wrench_out[3] = m_sum
 
 
 @njit(cache=True, inline="always")
