@@ -21,6 +21,7 @@ envs (the simulation itself), Python ~16 us per step at 64 envs, ~30 us at 1.
 from __future__ import annotations
 
 import math
+import types
 
 import numpy as np
 from numba import literally, njit, prange
@@ -163,5 +164,13 @@ def _batch(pk, rk, ck, bundles, run, a, track, cfg, out):
 #: serially: one source, two compilations (``prange`` is ``range`` in the second).
 #: A parallel launch costs ~10 us and, with the cores shared, a preempted worker
 #: stalls the whole step (measured ~9 ms per step at 64 envs, load 9 on 2 cores).
+#: The two are compiled from two function objects with their own names: numba's cache
+#: files are named by the function's qualified name and line and its index does not
+#: record ``parallel``, so one function compiled twice made the second load the first's
+#: machine code from the cache (the "parallel" step ran on one thread: CPU time equal to
+#: wall time at 1024 environments, numba's threading layer never started).
 batch_step = njit(cache=True, parallel=True)(_batch)
-batch_step_serial = njit(cache=True)(_batch)
+_batch_serial = types.FunctionType(_batch.__code__, _batch.__globals__, "_batch_serial",
+                                   _batch.__defaults__, _batch.__closure__)
+_batch_serial.__qualname__ = "_batch_serial"
+batch_step_serial = njit(cache=True)(_batch_serial)
