@@ -15,7 +15,7 @@ from rich.table import Table
 from ..atomic import atomic_folder, check_output, provenance, short_name
 from ..control import CONTROLLERS
 from ..errors import EXIT_DIVERGED, QuadmanipError
-from ..estimation.registry import ESTIMATORS
+from ..estimation.registry import check_estimator
 from ..params import NAMED_SETS
 from ..sim import BUILTIN_SCENARIOS, Scenario, SimResult, simulate
 from ..sim.compare import comparison_markdown
@@ -50,7 +50,6 @@ class _LazyProgress:
             self.bar.stop()
 
 
-_ESTIMATORS = ESTIMATORS  # the registry's names (quadmanip.estimation.registry)
 
 
 def _inputs(scenario_src: str, sc: Scenario) -> list[Path]:
@@ -86,9 +85,7 @@ def _scenario(scenario_src: str, controller: str | None,
         console.print("note: the file's [sweep] table was ignored (flying the base scenario; "
                       "`quadmanip sweep` runs the sweep)", markup=False)
     if estimator is not None:
-        if estimator not in _ESTIMATORS:
-            raise QuadmanipError(f"--estimator {estimator!r}: allowed values are "
-                                 f"{', '.join(_ESTIMATORS)}")
+        check_estimator(estimator)
         sc = sc.model_copy(update={"estimator": estimator})
     if controller is not None:
         if controller not in CONTROLLERS:

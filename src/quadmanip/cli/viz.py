@@ -134,32 +134,14 @@ def run_live(scenario: object, speed: float, port: int) -> tuple[object, object]
     """``simulate --view``: fly ``scenario`` with the viewer following it live (a
     progress bar beside it); returns ``(result, viewer)``, the viewer still serving."""
     from ..viz.live import simulate_live
+    from .simulate import _LazyProgress
 
-    bar = _LiveProgress()
+    bar = _LazyProgress(f"{scenario.name} [live]")  # type: ignore[attr-defined]
     try:
         return simulate_live(scenario, speed, port=port, on_ready=_announce,  # type: ignore[arg-type]
                              progress=bar)
     finally:
         bar.close()
-
-
-class _LiveProgress:
-    """The run's progress while the viewer follows it (rich, transient)."""
-
-    def __init__(self) -> None:
-        from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
-
-        self.bar = Progress(TextColumn("live"), BarColumn(),
-                            TextColumn("{task.percentage:>3.0f}%"), TimeElapsedColumn(),
-                            console=console, transient=True)
-        self.task = self.bar.add_task("live", total=1.0)
-        self.bar.start()
-
-    def __call__(self, fraction: float) -> None:
-        self.bar.update(self.task, completed=fraction)
-
-    def close(self) -> None:
-        self.bar.stop()
 
 
 def keep_serving(viewer: object) -> None:
