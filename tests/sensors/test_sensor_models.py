@@ -12,6 +12,7 @@ from scipy.spatial.transform import Rotation
 import quadmanip.sensors as sensors
 from quadmanip.errors import InputError
 from quadmanip.sensors import models as m
+from quadmanip.sensors.schedule import read_rows
 from quadmanip.sensors.specs import (
     AC_NOISE,
     BA_NOISE,
@@ -27,6 +28,7 @@ from quadmanip.sensors.specs import (
     SensorSuite,
     SonarSpec,
 )
+from quadmanip.sensors.table import sensor_index
 from quadmanip.state import IPHI, IPSI, ITHETA, IX, IY, IZ, NQ, NV
 
 DEG = math.pi / 180
@@ -95,7 +97,7 @@ def test_gyro_reads_body_rates_with_bias_and_noise_statistics():
     noise = rng.standard_normal((n, GY_NOISE))
     noise[:, 3:] = 0.0  # no walk: stationary statistics
     out = np.empty((n, 3))
-    m.gyro_run(qs, vs, arr, st, noise, out)
+    read_rows(sensor_index("gyro"), qs, vs, vs, arr, st, noise, out)
     sigma = spec.noise_density * math.sqrt(spec.rate_hz / 2)
     np.testing.assert_allclose(out.mean(axis=0), [0.31, -0.22, 1.005],
                                atol=5 * sigma / math.sqrt(n))
@@ -118,7 +120,8 @@ def test_gyro_bias_random_walk_variance_grows_linearly():
     out = np.empty((steps, 3))
     for w in range(walks):
         st = np.zeros(3)
-        m.gyro_run(qs, vs, arr, st, rng.standard_normal((steps, GY_NOISE)), out)
+        read_rows(sensor_index("gyro"), qs, vs, vs, arr, st,
+                  rng.standard_normal((steps, GY_NOISE)), out)
         final[w] = st
     t = steps / spec.rate_hz
     var = final.var(axis=0)
@@ -140,8 +143,11 @@ def test_baro_offset_quantisation_and_noise():
     n = 20000
     q, _, _ = state(z=10.0)
     rng = np.random.default_rng(11)
-    out = np.empty(n)
-    m.baro_run(np.tile(q, (n, 1)), arr, np.zeros(1), rng.standard_normal((n, BA_NOISE)), out)
+    out2 = np.empty((n, 1))
+    qs = np.tile(q, (n, 1))
+    read_rows(sensor_index("baro"), qs, qs, qs, arr, np.zeros(1),
+              rng.standard_normal((n, BA_NOISE)), out2)
+    out = out2[:, 0]
     assert out.mean() == pytest.approx(11.5, abs=0.02)
     assert out.std() == pytest.approx(math.hypot(spec.noise_sigma, spec.lsb / math.sqrt(12)),
                                       rel=0.03)
@@ -186,12 +192,12 @@ def test_gps_delay_line_reports_the_position_latency_ago():
 def test_gps_noise_from_cep_and_gauss_markov_correlation():
     n = 20000
     rng = np.random.default_rng(5)
-    pos = np.zeros((n, 3))
+    qs = np.zeros((n, NQ))
     for tau, expect_a in ((0.0, 0.0), (10.0, math.exp(-1 / 10.0))):
         spec = GpsSpec(correlation_time=tau)
-        out = np.empty((n, 3))
-        m.gps_run(pos, spec.to_array(), np.zeros(m.GPS_BUF), rng.standard_normal((n, GP_NOISE)),
-                  out)
+        out = np.empty((n, 5))
+        read_rows(sensor_index("gps"), qs, qs, qs, spec.to_array(), np.zeros(3),
+                  rng.standard_normal((n, GP_NOISE + 2)), out)
         assert out[:, 0].std() == pytest.approx(spec.sigma_h, rel=0.1 if tau else 0.03)
         # CEP: half of the horizontal errors inside it
         inside = np.mean(np.hypot(out[:, 0], out[:, 1]) < spec.cep)

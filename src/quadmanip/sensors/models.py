@@ -21,7 +21,8 @@ Models (thesis Chapter 2, "Sensors"; values in :mod:`quadmanip.sensors.specs`):
 * barometer: altitude ``Z + offset + drift + sigma n``, quantised to 1 Pa;
 * sonar: slant range ``(Z - Z_ground) / (cos phi cos theta)`` along body -z, NaN
   (no reading) outside [min, max] or beyond the beam half-angle;
-* GPS: the position ``latency`` seconds ago plus (optionally Gauss-Markov) noise.
+* GPS: the position ``latency`` seconds ago plus (optionally Gauss-Markov) noise, and
+  the horizontal velocity as old plus white noise (NMEA RMC speed and course).
 
 All outputs are saturated at the full-scale range and quantised to the LSB.
 """
@@ -50,8 +51,10 @@ from .specs import (
     GP_GM_A,
     GP_GM_B,
     GP_LATENCY,
+    GP_NOISE,
     GP_SIGMA_H,
     GP_SIGMA_V,
+    GP_VEL_SIGMA,
     GPS_BUF,
     GPS_CAP,
     GPS_COUNT,
@@ -240,48 +243,63 @@ def gps_sample(state: np.ndarray, spec: np.ndarray, t: float, noise: np.ndarray,
     return True
 
 
-# --------------------------------------------------------------------------- batch loops
-@njit(cache=True)
-def gyro_run(q: np.ndarray, v: np.ndarray, spec: np.ndarray, state: np.ndarray,
-             noise: np.ndarray, out: np.ndarray) -> None:
-    """:func:`gyro_sample` over rows of ``q``, ``v`` (n, 8), ``noise`` (n, 6) -> ``out`` (n, 3)."""
-    for k in range(q.shape[0]):
-        gyro_sample(q[k], v[k], spec, state, noise[k], out[k])
+# --------------------------------------------------------------------------- table kernels
+# One signature for every sensor, the ``kernel`` column of quadmanip.sensors.table:
+# ``read_<name>(q, v, v_dot, spec, state, noise, out)``: the true state the sensor sees
+# (already ``latency`` old: the scheduler delays it, quadmanip.sensors.schedule), its
+# flat spec, its own state (biases, drift, GPS error; may be empty), one row of standard
+# normals and the reading ``out`` (the table's ``width``).  ``v_dot`` is valid only for
+# the rows with ``uses_accel`` (the simulator computes it only when one of them is due).
 
 
 @njit(cache=True)
-def accel_run(q: np.ndarray, v: np.ndarray, v_dot: np.ndarray, spec: np.ndarray,
+def read_gyro(q: np.ndarray, v: np.ndarray, v_dot: np.ndarray, spec: np.ndarray,
               state: np.ndarray, noise: np.ndarray, out: np.ndarray) -> None:
-    """:func:`accel_sample` over rows."""
-    for k in range(q.shape[0]):
-        accel_sample(q[k], v[k], v_dot[k], spec, state, noise[k], out[k])
+    """Table kernel of the gyro: :func:`gyro_sample`, ``out`` (3,) [rad/s]."""
+    gyro_sample(q, v, spec, state, noise, out)
 
 
 @njit(cache=True)
-def mag_run(q: np.ndarray, spec: np.ndarray, noise: np.ndarray, out: np.ndarray) -> None:
-    """:func:`mag_sample` over rows."""
-    for k in range(q.shape[0]):
-        mag_sample(q[k], spec, noise[k], out[k])
+def read_accel(q: np.ndarray, v: np.ndarray, v_dot: np.ndarray, spec: np.ndarray,
+               state: np.ndarray, noise: np.ndarray, out: np.ndarray) -> None:
+    """Table kernel of the accelerometer: :func:`accel_sample`, ``out`` (3,) [m/s^2]."""
+    accel_sample(q, v, v_dot, spec, state, noise, out)
 
 
 @njit(cache=True)
-def baro_run(q: np.ndarray, spec: np.ndarray, state: np.ndarray, noise: np.ndarray,
-             out: np.ndarray) -> None:
-    """:func:`baro_sample` over rows -> ``out`` (n,)."""
-    for k in range(q.shape[0]):
-        out[k] = baro_sample(q[k], spec, state, noise[k])
+def read_mag(q: np.ndarray, v: np.ndarray, v_dot: np.ndarray, spec: np.ndarray,
+             state: np.ndarray, noise: np.ndarray, out: np.ndarray) -> None:
+    """Table kernel of the magnetometer: :func:`mag_sample`, ``out`` (3,) [T]."""
+    mag_sample(q, spec, noise, out)
 
 
 @njit(cache=True)
-def sonar_run(q: np.ndarray, spec: np.ndarray, noise: np.ndarray, out: np.ndarray) -> None:
-    """:func:`sonar_sample` over rows -> ``out`` (n,) with NaN where no echo."""
-    for k in range(q.shape[0]):
-        out[k] = sonar_sample(q[k], spec, noise[k])
+def read_baro(q: np.ndarray, v: np.ndarray, v_dot: np.ndarray, spec: np.ndarray,
+              state: np.ndarray, noise: np.ndarray, out: np.ndarray) -> None:
+    """Table kernel of the barometer: :func:`baro_sample`, ``out`` (1,) [m]."""
+    out[0] = baro_sample(q, spec, state, noise)
 
 
 @njit(cache=True)
-def gps_run(pos_delayed: np.ndarray, spec: np.ndarray, state: np.ndarray, noise: np.ndarray,
-            out: np.ndarray) -> None:
-    """:func:`gps_error_step` over already delayed true positions (n, 3)."""
-    for k in range(pos_delayed.shape[0]):
-        gps_error_step(spec, state, noise[k], pos_delayed[k], out[k])
+def read_sonar(q: np.ndarray, v: np.ndarray, v_dot: np.ndarray, spec: np.ndarray,
+               state: np.ndarray, noise: np.ndarray, out: np.ndarray) -> None:
+    """Table kernel of the sonar: :func:`sonar_sample`, ``out`` (1,) [m] (NaN: no echo)."""
+    out[0] = sonar_sample(q, spec, noise)
+
+
+@njit(cache=True)
+def read_gps(q: np.ndarray, v: np.ndarray, v_dot: np.ndarray, spec: np.ndarray,
+             state: np.ndarray, noise: np.ndarray, out: np.ndarray) -> None:
+    """Table kernel of the GPS: ``out`` (5,) = X, Y, Z [m] of the (delayed) true state
+    plus the error of :func:`gps_error_step` (``state``: the Gauss-Markov error, 3), then
+    Xd, Yd [m/s] plus white noise of ``spec[GP_VEL_SIGMA]`` (NaN when it is < 0: no
+    velocity).  ``noise`` (5,): position (``GP_NOISE``), then velocity."""
+    gps_error_step(spec, state, noise, q[IX:IZ + 1], out)
+    sv = spec[GP_VEL_SIGMA]
+    if sv >= 0.0:
+        # Doppler velocity (NMEA RMC speed and course), as old as the position
+        out[3] = v[IX] + sv * noise[GP_NOISE]
+        out[4] = v[IY] + sv * noise[GP_NOISE + 1]
+    else:
+        out[3] = math.nan
+        out[4] = math.nan

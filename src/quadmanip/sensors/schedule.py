@@ -1,4 +1,5 @@
-"""When a sensor reads: the one schedule both sampling front ends use (issue 12, item 4).
+"""When a sensor reads and what it sees: the one scheduler both sampling front ends use
+(issue 12, item 4).
 
 Sensor ``s`` with rate ``r`` is due for its ``k``-th reading at the nominal instant
 ``t0 + k / r`` (:func:`nominal_time`).  :func:`quadmanip.sensors.simulate_sensors`
@@ -7,6 +8,18 @@ formula over ``k = 0, 1, ...``) from the interpolated trajectory; the simulator'
 sensing stage (:mod:`quadmanip.sim._sensing`) knows the true state only at its step
 instants and reads a sensor at the first step instant at or after its nominal instant
 (:func:`is_due`), as a sensor polled in a fixed-rate loop is.
+
+A reading reports the true state ``latency`` seconds old (the table's ``latency``
+column; the GPS's fix latency): ``simulate_sensors`` interpolates the trajectory at
+``t - latency`` (clamped to its start), the simulator reads its delay line of the true
+state (:func:`delay_push` every step instant, :func:`delay_read`).
+
+Every reading of every sensor, in both front ends, is taken by :func:`read_sensor`:
+one compiled dispatcher to the table's ``kernel`` column, built from
+:data:`quadmanip.sensors.table.SENSORS` at import (a chain of compiled closures, one
+per row: numba cannot index a tuple of functions at run time, and first-class
+function types are experimental and defeat inlining).  :func:`read_rows` is the
+batch form ``simulate_sensors`` calls.
 """
 
 from __future__ import annotations
@@ -17,8 +30,12 @@ import numpy as np
 from numba import njit
 
 from ..errors import InputError
+from ..state import NQ, NV
+from .specs import SensorSuite
+from .table import SENSORS, SensorKind
 
-__all__ = ["is_due", "nominal_time", "sample_times"]
+__all__ = ["DL_HEAD", "DL_REC", "delay_line", "delay_push", "delay_read", "draw_sensor",
+           "is_due", "nominal_time", "read_rows", "read_sensor", "sample_times"]
 
 
 @njit(cache=True)
@@ -41,3 +58,136 @@ def sample_times(t0: float, t1: float, rate_hz: float) -> np.ndarray:
         raise InputError(f"rate_hz={rate_hz}: must be a finite rate > 0")
     n = int(math.floor((t1 - t0) * rate_hz + 1e-9)) + 1
     return t0 + np.arange(max(n, 0)) / rate_hz
+
+
+def draw_sensor(kind: SensorKind, suite: SensorSuite, rng: np.random.Generator,
+                n: int) -> tuple[np.ndarray, np.ndarray]:
+    """A sensor's randomness for ``n`` readings, from its own child Generator ``rng``:
+    its turn-on state first (``initial_state``, rows with ``has_state``; zeros
+    otherwise), then its noise block by block (each block for all ``n`` readings), as
+    both front ends draw it.  Returns ``(state (n_state,), noise (n, n_noise))``."""
+    if kind.has_state:
+        state = np.ascontiguousarray(getattr(suite, kind.name).initial_state(rng), dtype=float)
+    else:
+        state = np.zeros(kind.n_state)
+    if state.shape != (kind.n_state,):
+        raise InputError(f"sensor table: {kind.name}'s state has {state.size} entries; "
+                         f"the table says {kind.n_state}")
+    blocks = [rng.standard_normal((n, w)) for w in kind.noise] or [np.zeros((n, 0))]
+    noise = np.ascontiguousarray(blocks[0] if len(blocks) == 1 else np.hstack(blocks))
+    return state, noise
+
+
+# --------------------------------------------------------------------------- sampling
+def _chain(i: int):
+    """``read(s, ...)``: the kernel of row ``s`` for rows ``i`` and later (False: none)."""
+    if i == len(SENSORS):
+        @njit(inline="always")
+        def none(s, q, v, v_dot, spec, state, noise, out):
+            return False
+        return none
+    kernel = SENSORS[i].kernel
+    rest = _chain(i + 1)
+
+    @njit(inline="always")
+    def read(s, q, v, v_dot, spec, state, noise, out):
+        if s == i:
+            kernel(q, v, v_dot, spec, state, noise, out)
+            return True
+        return rest(s, q, v, v_dot, spec, state, noise, out)
+    return read
+
+
+_read = _chain(0)
+
+
+@njit(cache=True)
+def read_sensor(s: int, q: np.ndarray, v: np.ndarray, v_dot: np.ndarray, spec: np.ndarray,
+                state: np.ndarray, noise: np.ndarray, out: np.ndarray) -> bool:
+    """One reading of sensor ``s`` (row of :data:`~quadmanip.sensors.table.SENSORS`) into
+    ``out``: its ``kernel(q, v, v_dot, spec, state, noise, out)``.  False: no such row."""
+    return _read(s, q, v, v_dot, spec, state, noise, out)
+
+
+@njit(cache=True)
+def read_rows(s: int, q: np.ndarray, v: np.ndarray, v_dot: np.ndarray, spec: np.ndarray,
+              state: np.ndarray, noise: np.ndarray, out: np.ndarray) -> None:
+    """:func:`read_sensor` over rows: true states ``q``, ``v``, ``v_dot`` (n, 8) at the
+    readings' instants (already delayed), ``noise`` (n, n_noise) -> ``out`` (n, width)."""
+    for k in range(q.shape[0]):
+        _read(s, q[k], v[k], v_dot[k], spec, state, noise[k], out[k])
+
+
+# --------------------------------------------------------------------------- latency
+DL_CAP = 0  #: delay line: capacity (records)
+DL_HEAD = 1  #: next record to write
+DL_COUNT = 2  #: records written (up to the capacity)
+DL_BUF = 3  #: first record
+DL_REC = 1 + NQ + NV  #: record: t, q (8), v (8)
+
+
+def delay_line(latency: float, step: float, margin: int = 4) -> np.ndarray:
+    """An empty delay line of the true state long enough for ``latency`` [s] at one push
+    per ``step`` [s] (``margin`` records more, as :func:`quadmanip.sensors.models.gps_state`)."""
+    cap = int(math.ceil(max(latency, 0.0) / step)) + margin
+    line = np.zeros(DL_BUF + DL_REC * cap)
+    line[DL_CAP] = cap
+    return line
+
+
+@njit(cache=True)
+def delay_push(line: np.ndarray, t: float, q: np.ndarray, v: np.ndarray) -> None:
+    """Record the true state ``q``, ``v`` at step instant ``t`` (call every step)."""
+    cap = int(line[DL_CAP])
+    head = int(line[DL_HEAD])
+    base = DL_BUF + DL_REC * head
+    line[base] = t
+    for i in range(NQ):
+        line[base + 1 + i] = q[i]
+    for i in range(NV):
+        line[base + 1 + NQ + i] = v[i]
+    line[DL_HEAD] = (head + 1) % cap
+    if line[DL_COUNT] < cap:
+        line[DL_COUNT] += 1.0
+
+
+@njit(cache=True)
+def delay_read(line: np.ndarray, t: float, q: np.ndarray, v: np.ndarray) -> bool:
+    """The true state at time ``t`` from the line into ``q``, ``v``: linear
+    interpolation between the records around ``t``, clamped at the line's ends (the
+    arithmetic of :func:`quadmanip.sensors.models.gps_delayed`, entry by entry).
+    False when the line is empty."""
+    cap = int(line[DL_CAP])
+    count = int(line[DL_COUNT])
+    if count == 0:
+        return False
+    head = int(line[DL_HEAD])
+    # newest first: walk back until a record at or before t
+    prev = -1
+    base = 0
+    for k in range(count):
+        idx = (head - 1 - k) % cap
+        base = DL_BUF + DL_REC * idx
+        if line[base] <= t:
+            break
+        prev = idx
+        base = -1
+    if base < 0:  # older than the whole line: the oldest record
+        base = DL_BUF + DL_REC * prev
+        prev = -1
+    if prev < 0:
+        for i in range(NQ):
+            q[i] = line[base + 1 + i]
+        for i in range(NV):
+            v[i] = line[base + 1 + NQ + i]
+        return True
+    pb = DL_BUF + DL_REC * prev
+    span = line[pb] - line[base]
+    a = (t - line[base]) / span if span > 0.0 else 0.0
+    for i in range(NQ):
+        x0 = line[base + 1 + i]
+        q[i] = x0 + a * (line[pb + 1 + i] - x0)
+    for i in range(NV):
+        x0 = line[base + 1 + NQ + i]
+        v[i] = x0 + a * (line[pb + 1 + NQ + i] - x0)
+    return True

@@ -316,8 +316,11 @@ GP_SIGMA_V = 2  #: vertical std [m]
 GP_LATENCY = 3  #: latency [s]
 GP_GM_A = 4  #: Gauss-Markov factor exp(-T/tau) per fix (0: white)
 GP_GM_B = 5  #: sqrt(1 - a^2)
-NGP = 6
-GP_NOISE = 3  #: standard normals per fix
+GP_VEL_SIGMA = 6  #: horizontal velocity noise std [m/s] (< 0: the receiver reports none)
+NGP = 7
+GP_NOISE = 3  #: standard normals per fix (position)
+GP_VEL_NOISE = 2  #: standard normals per fix for the velocity (Xd, Yd), drawn after all
+#: the position noise (a separate block, so the positions do not depend on it)
 #: GPS state: Gauss-Markov error (3), then the delay ring buffer (see models.gps_state)
 GPS_ERR = 0
 GPS_HEAD = 3
@@ -371,6 +374,7 @@ class GpsSpec(_Spec):
             gm = 0.0
         a[GP_GM_A] = gm
         a[GP_GM_B] = math.sqrt(1.0 - gm * gm)
+        a[GP_VEL_SIGMA] = self.velocity_sigma if self.velocity else -1.0
         return a
 
 

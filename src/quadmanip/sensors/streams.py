@@ -4,26 +4,25 @@
   :class:`Gyro`, :class:`Accelerometer`, :class:`Magnetometer`,
   :class:`Barometer`, :class:`Sonar` and :class:`Gps` implement it, one sample per
   call, each with its own seeded Generator.
-* :func:`simulate_sensors` samples a whole true trajectory, every sensor at its
-  own rate, in compiled loops, and returns :class:`SensorStreams`
+* :func:`simulate_sensors` samples a whole true trajectory, every sensor of the sensor
+  table (:data:`quadmanip.sensors.table.SENSORS`) at its own rate and latency, through
+  the same compiled per-sensor kernels as the simulator's sensing stage
+  (:func:`quadmanip.sensors.schedule.read_sensor`), and returns :class:`SensorStreams`
   (the input of :func:`quadmanip.estimation.run_estimator`).
-
-A compiled simulator loop should call the kernels of
-:mod:`quadmanip.sensors.models` directly, with noise drawn beforehand from one
-child Generator per sensor (see :func:`draw_noise`).
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
 
 import numpy as np
 
 from ..errors import InputError
-from ..state import IPHI, IPSI, IX, IZ, NQ, NV
+from ..state import IPHI, IPSI, NQ, NV
 from . import models as m
-from .schedule import sample_times
+from .schedule import draw_sensor, read_rows, sample_times
 from .specs import (
     AC_NOISE,
     BA_NOISE,
@@ -40,6 +39,7 @@ from .specs import (
     SonarSpec,
 )
 from .table import SENSOR_ORDER as TABLE_ORDER
+from .table import SENSORS
 
 __all__ = [
     "Accelerometer",
@@ -209,7 +209,10 @@ class SensorStreams:
     ``baro`` (n_baro,) altitude; ``sonar`` (n_sonar,) slant range with NaN = no echo;
     ``gps`` (n_gps, 3) local ENU position; ``gps_vel`` (n_gps, 2) the receiver's
     horizontal velocity [m/s] (NaN: not reported), or empty (no velocity: what
-    :func:`simulate_sensors` returns).  Optional streams may be empty.
+    :func:`simulate_sensors` returns).  Optional streams may be empty.  ``extra``: the
+    readings ``(t, values)`` of table sensors without a field here (a sensor added to
+    :data:`quadmanip.sensors.table.SENSORS` with ``stream=None``); :meth:`reading` gives
+    any sensor's.
     """
 
     t_imu: np.ndarray
@@ -224,6 +227,46 @@ class SensorStreams:
     t_gps: np.ndarray
     gps: np.ndarray
     gps_vel: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    extra: Mapping[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
+
+    @classmethod
+    def from_readings(cls, readings: Mapping[str, tuple[np.ndarray, np.ndarray]],
+                      omit: tuple[str, ...] = ()) -> SensorStreams:
+        """Streams from each table sensor's readings ``name -> (t (n,), values (n, width))``,
+        split into the fields of the table's ``stream`` column; fields in ``omit`` stay
+        at their defaults (empty)."""
+        fields: dict[str, np.ndarray] = {}
+        extra: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+        for k in SENSORS:
+            t, x = readings[k.name]
+            if k.stream is None:
+                extra[k.name] = (t, x)
+                continue
+            t_field, parts = k.stream
+            fields.setdefault(t_field, np.ascontiguousarray(t))
+            c = 0
+            for name, cols in parts:
+                if name not in omit:
+                    part = x[:, c] if cols == 0 else x[:, c:c + cols]
+                    fields[name] = np.ascontiguousarray(part)
+                c += max(cols, 1)
+        return cls(**fields, extra=extra)
+
+    def reading(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """Times (n,) and values (n, width) of table sensor ``name``'s readings (parts
+        left empty, such as ``gps_vel`` from :func:`simulate_sensors`, are NaN)."""
+        k = SENSORS[TABLE_ORDER.index(name)]
+        if k.stream is None:
+            return self.extra[name]
+        t_field, parts = k.stream
+        t = getattr(self, t_field)
+        cols = []
+        for field_name, w in parts:
+            x = getattr(self, field_name)
+            if x.shape[0] != t.shape[0]:
+                x = np.full((t.shape[0], max(w, 1)), np.nan)
+            cols.append(x.reshape(t.shape[0], -1))
+        return t, np.hstack(cols)
 
 
 def _interp_rows(t: np.ndarray, x: np.ndarray, ts: np.ndarray) -> np.ndarray:
@@ -250,11 +293,16 @@ def simulate_sensors(
     q, v, v_dot : (N, 8) true coordinates, velocities and accelerations in the layout
         of :mod:`quadmanip.state` (``v_dot[:3]`` inertial acceleration).
     suite : sensor specifications (default: the thesis's parts, datasheet values).
-    rng : seeded Generator; one child per sensor is spawned in ``SENSOR_ORDER``.
+    rng : seeded Generator; one child per sensor is spawned in ``SENSOR_ORDER``, and
+        each draws the sensor's turn-on state, then its noise
+        (:func:`quadmanip.sensors.schedule.draw_sensor`, as the simulator).
 
-    The state is linearly interpolated to each sensor's sample instants (roll and
-    yaw unwrapped first), so the true trajectory should be sampled finer than the
-    fastest sensor.
+    Every sensor of the table is read at its nominal instants ``t0 + k / rate``
+    (:func:`sample_times`; the accelerometer at the gyro's) from the state linearly
+    interpolated ``latency`` seconds earlier (clamped to ``t[0]``; roll and yaw
+    unwrapped first), so the true trajectory should be sampled finer than the fastest
+    sensor.  The GPS's velocity is left out (``gps_vel`` empty), as before the
+    sensor table.
     """
     suite = suite or SensorSuite()
     if not isinstance(rng, np.random.Generator):
@@ -275,43 +323,19 @@ def simulate_sensors(
     qa[:, IPHI] = np.unwrap(qa[:, IPHI])
     qa[:, IPSI] = np.unwrap(qa[:, IPSI])
     va, ada = arrays["v"], arrays["v_dot"]
-    gens = dict(zip(SENSOR_ORDER, rng.spawn(len(SENSOR_ORDER)), strict=True))
-
-    # IMU: gyro and accelerometer read together at the gyro's rate
-    t_imu = sample_times(t[0], t[-1], suite.gyro.rate_hz)
-    qi, vi, ai = (_interp_rows(t, x, t_imu) for x in (qa, va, ada))
-    gyro = np.empty((t_imu.size, 3))
-    gstate = suite.gyro.initial_state(gens["gyro"])
-    m.gyro_run(qi, vi, suite.gyro.to_array(), gstate,
-               draw_noise(gens["gyro"], t_imu.size, GY_NOISE), gyro)
-    accel = np.empty((t_imu.size, 3))
-    astate = suite.accel.initial_state(gens["accel"])
-    m.accel_run(qi, vi, ai, suite.accel.to_array(), astate,
-                draw_noise(gens["accel"], t_imu.size, AC_NOISE), accel)
-
-    t_mag = sample_times(t[0], t[-1], suite.mag.rate_hz)
-    mag = np.empty((t_mag.size, 3))
-    m.mag_run(_interp_rows(t, qa, t_mag), suite.mag.to_array(),
-              draw_noise(gens["mag"], t_mag.size, MG_NOISE), mag)
-
-    t_baro = sample_times(t[0], t[-1], suite.baro.rate_hz)
-    baro = np.empty(t_baro.size)
-    m.baro_run(_interp_rows(t, qa, t_baro), suite.baro.to_array(),
-               suite.baro.initial_state(gens["baro"]),
-               draw_noise(gens["baro"], t_baro.size, BA_NOISE), baro)
-
-    t_sonar = sample_times(t[0], t[-1], suite.sonar.rate_hz)
-    sonar = np.empty(t_sonar.size)
-    m.sonar_run(_interp_rows(t, qa, t_sonar), suite.sonar.to_array(),
-                draw_noise(gens["sonar"], t_sonar.size, SO_NOISE), sonar)
-
-    t_gps = sample_times(t[0], t[-1], suite.gps.rate_hz)
-    delayed = np.clip(t_gps - suite.gps.latency, t[0], t[-1])
-    pos = _interp_rows(t, np.ascontiguousarray(qa[:, IX:IZ + 1]), delayed)
-    gps = np.empty((t_gps.size, 3))
-    gspec = suite.gps.to_array()
-    m.gps_run(pos, gspec, np.zeros(m.GPS_BUF), draw_noise(gens["gps"], t_gps.size, GP_NOISE), gps)
-
-    return SensorStreams(t_imu=t_imu, gyro=gyro, accel=accel, t_mag=t_mag, mag=mag,
-                         t_baro=t_baro, baro=baro, t_sonar=t_sonar, sonar=sonar,
-                         t_gps=t_gps, gps=gps)
+    gens = rng.spawn(len(SENSORS))
+    readings: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    # the true state at each distinct (rate, latency): the IMU's two sensors share it
+    states: dict[tuple[float, float], tuple[np.ndarray, ...]] = {}
+    for s, (k, gen) in enumerate(zip(SENSORS, gens, strict=True)):
+        rate, latency = k.rate_hz(suite), k.latency_s(suite)
+        ts = sample_times(t[0], t[-1], rate)
+        if (rate, latency) not in states:
+            td = ts if latency == 0.0 else np.clip(ts - latency, t[0], t[-1])
+            states[rate, latency] = tuple(_interp_rows(t, x, td) for x in (qa, va, ada))
+        qs, vs, ads = states[rate, latency]
+        state, noise = draw_sensor(k, suite, gen, ts.size)
+        out = np.empty((ts.size, k.width))
+        read_rows(s, qs, vs, ads, getattr(suite, k.name).to_array(), state, noise, out)
+        readings[k.name] = (ts, out)
+    return SensorStreams.from_readings(readings, omit=("gps_vel",))

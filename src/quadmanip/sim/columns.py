@@ -14,6 +14,7 @@ count the readings taken up to and including the sample (0 without sensors).
 
 from __future__ import annotations
 
+from ..sensors.table import SENSORS
 from ..state import Q_NAMES, V_NAMES
 
 EE_NAMES: tuple[str, ...] = ("x_ee", "y_ee", "z_ee", "phi_ee", "theta_ee", "psi_ee")
@@ -29,8 +30,10 @@ CSV_COLUMNS: tuple[str, ...] = (
 
 #: The vehicle's state as the controller saw it (estimate or truth): q[:6], v[:6].
 EST_NAMES: tuple[str, ...] = tuple(f"{n}_est" for n in Q_NAMES[:6] + V_NAMES[:6])
-#: Cumulative sensor readings (IMU = gyro and accelerometer read together).
-SENSOR_COUNT_NAMES: tuple[str, ...] = ("n_imu", "n_mag", "n_baro", "n_sonar", "n_gps")
+#: Cumulative sensor readings (IMU = gyro and accelerometer read together), one per row
+#: of the sensor table but the accelerometer: n_imu, n_mag, n_baro, n_sonar, n_gps.
+SENSOR_COUNT_NAMES: tuple[str, ...] = tuple(
+    "n_imu" if k.name == "gyro" else f"n_{k.name}" for k in SENSORS if k.name != "accel")
 
 EXTRA_COLUMNS: tuple[str, ...] = (
     V_NAMES
