@@ -52,6 +52,7 @@ from pydantic import BaseModel, ConfigDict
 from .._fields import Real
 from .._fields import unit_field as _g
 from ..errors import InputError
+from ..sensors.table import SENSORS
 from ..state import IPHI, IPSI, ITHETA, IX, IY, IZ, NX, XV
 from .altitude import (
     A_INIT,
@@ -114,6 +115,10 @@ MEAS_WIDTH: tuple[int, ...] = tuple(w for _, w in MEAS_KINDS)
 MEAS_OFFSET: tuple[int, ...] = tuple(sum(1 + w for w in MEAS_WIDTH[:i])
                                      for i in range(len(MEAS_KINDS)))
 N_MEAS = sum(1 + w for w in MEAS_WIDTH)  #: length of the pending block
+#: the sensor feeding each kind (:data:`quadmanip.sensors.table.SENSORS`): where
+#: :class:`~quadmanip.sensors.SensorStreams` keeps its readings is its ``stream`` column
+#: (None: in ``SensorStreams.extra`` under its name)
+_MEAS_SENSOR = {k.measurement: k for k in SENSORS if k.measurement is not None}
 
 # --------------------------------------------------------------------------- nav layouts
 N_DCM = 0  #: DCM state (dcm.NS entries)
@@ -357,41 +362,25 @@ def nav_imu(
 
 
 @njit(cache=True)
-def _run_streams(ns, ng, t_imu, gyro, accel, t_mag, mag, t_baro, baro, t_sonar, sonar,
-                 t_gps, gps, gps_vel, t_ctrl, x_out, q_out):
+def _run_streams(ns, ng, t_imu, gyro, accel, t_meas, z_meas, t_ctrl, x_out, q_out):
+    """The estimator over recorded streams: ``t_meas``/``z_meas`` hold one stream per
+    measurement kind (``MEAS_KINDS`` order), times (n_k,) and readings (n_k, width_k)."""
     n = t_imu.shape[0]
-    im = 0
-    ib = 0
-    i_s = 0
-    ig = 0
+    idx = np.zeros(len(MEAS_KINDS), np.int64)
     jc = 0
     nc = t_ctrl.shape[0]
     x_hat = np.full(NX, np.nan)
     qbuf = np.zeros(4)
-    gpsv = np.full(5, np.nan)
-    has_vel = gps_vel.shape[0] == t_gps.shape[0] and gps_vel.shape[0] > 0
     dcm = ns[N_DCM:N_DCM + NS]
     t_prev = t_imu[0]
     for k in range(n):
         t = t_imu[k]
         # every reading up to this IMU sample is handed over (the latest of a kind wins)
-        while im < t_mag.shape[0] and t_mag[im] <= t:
-            nav_measure(ns, M_MAG, mag[im])
-            im += 1
-        while ib < t_baro.shape[0] and t_baro[ib] <= t:
-            nav_measure1(ns, M_BARO, baro[ib])
-            ib += 1
-        while i_s < t_sonar.shape[0] and t_sonar[i_s] <= t:
-            nav_measure1(ns, M_SONAR, sonar[i_s])
-            i_s += 1
-        while ig < t_gps.shape[0] and t_gps[ig] <= t:
-            for j in range(3):
-                gpsv[j] = gps[ig, j]
-            if has_vel:
-                gpsv[3] = gps_vel[ig, 0]
-                gpsv[4] = gps_vel[ig, 1]
-            nav_measure(ns, M_GPS, gpsv)
-            ig += 1
+        for m in range(len(MEAS_KINDS)):
+            tm = t_meas[m]
+            while idx[m] < tm.shape[0] and tm[idx[m]] <= t:
+                nav_measure(ns, m, z_meas[m][idx[m]])
+                idx[m] += 1
         nav_imu(ns, ng, t - t_prev, gyro[k], accel[k], x_hat)
         t_prev = t
         t_next = t_imu[k + 1] if k + 1 < n else math.inf
@@ -452,18 +441,56 @@ def run_estimator(streams: Any, control_rate_hz: float | None = None, *,
     t_imu = arr("t_imu", None)
     if t_imu.size < 1 or np.any(np.diff(t_imu) <= 0) or not np.all(np.isfinite(t_imu)):
         raise InputError("streams.t_imu: expected finite, strictly increasing times")
-    fields = {}
-    for tn, vn, w in (("t_imu", "gyro", 3), ("t_imu", "accel", 3), ("t_mag", "mag", 3),
-                      ("t_baro", "baro", None), ("t_sonar", "sonar", None),
-                      ("t_gps", "gps", 3)):
-        tt = arr(tn, None)
-        vv = arr(vn, w)
-        if vv.shape[0] != tt.shape[0]:
-            raise InputError(f"streams.{vn}: {vv.shape[0]} rows but {tn} has {tt.shape[0]}")
+    imu = {}
+    for vn in ("gyro", "accel"):
+        imu[vn] = arr(vn, 3)
+        if imu[vn].shape[0] != t_imu.shape[0]:
+            raise InputError(f"streams.{vn}: {imu[vn].shape[0]} rows but t_imu has "
+                             f"{t_imu.shape[0]}")
+    # one stream per measurement kind, from the fields the sensor table names for it: the
+    # first part of a reading is required (its stream may be empty), later ones (the
+    # GPS's velocity) may be empty, and are NaN then
+    t_meas, z_meas = [], []
+    for kind, width in MEAS_KINDS:
+        sensor = _MEAS_SENSOR[kind]
+        if sensor.stream is None:  # a table sensor without fields of its own
+            tt, zz = getattr(streams, "extra", {}).get(
+                sensor.name, (np.zeros(0), np.zeros((0, width))))
+            tt = np.ascontiguousarray(tt, dtype=np.float64)
+            zz = np.ascontiguousarray(zz, dtype=np.float64).reshape(tt.shape[0], -1)
+            if tt.ndim != 1 or np.any(np.diff(tt) < 0) or zz.shape[1] < width:
+                raise InputError(f"streams.extra[{sensor.name!r}]: expected non-decreasing "
+                                 f"times (n,) and readings (n, >= {width})")
+            t_meas.append(tt)
+            z_meas.append(np.ascontiguousarray(zz[:, :width]))
+            continue
+        t_field, parts = sensor.stream
+        tt = arr(t_field, None)
         if tt.size and np.any(np.diff(tt) < 0):
-            raise InputError(f"streams.{tn}: times must be non-decreasing")
-        fields[tn] = tt
-        fields[vn] = vv
+            raise InputError(f"streams.{t_field}: times must be non-decreasing")
+        z = np.full((tt.shape[0], width), np.nan)
+        c = 0
+        for i, (vn, cols) in enumerate(parts):
+            w = max(cols, 1)
+            if i == 0:
+                vv = arr(vn, cols or None)
+                if vv.shape[0] != tt.shape[0]:
+                    raise InputError(f"streams.{vn}: {vv.shape[0]} rows but {t_field} has "
+                                     f"{tt.shape[0]}")
+            else:
+                vv = np.ascontiguousarray(getattr(streams, vn, np.zeros((0, w))),
+                                          dtype=np.float64)
+                if vv.size == 0:
+                    c += w
+                    continue
+                if vv.shape != (tt.shape[0], w):
+                    raise InputError(f"streams.{vn}: shape {vv.shape}; expected "
+                                     f"({tt.shape[0]}, {w}) or empty")
+            if c < width:
+                z[:, c:min(c + w, width)] = vv.reshape(tt.shape[0], w)[:, :width - c]
+            c += w
+        t_meas.append(tt)
+        z_meas.append(z)
     if t_ctrl is None:
         if control_rate_hz is None:
             t_ctrl = t_imu.copy()
@@ -472,20 +499,11 @@ def run_estimator(streams: Any, control_rate_hz: float | None = None, *,
                 raise InputError(f"control_rate_hz={control_rate_hz}: must be > 0")
             n = int(math.floor((t_imu[-1] - t_imu[0]) * control_rate_hz + 1e-9)) + 1
             t_ctrl = t_imu[0] + np.arange(n) / control_rate_hz
-    gps_vel = np.ascontiguousarray(getattr(streams, "gps_vel", np.zeros((0, 2))),
-                                   dtype=np.float64)
-    if gps_vel.size == 0:
-        gps_vel = np.zeros((0, 2))
-    elif gps_vel.shape != (fields["t_gps"].shape[0], 2):
-        raise InputError(f"streams.gps_vel: shape {gps_vel.shape}; expected "
-                         f"({fields['t_gps'].shape[0]}, 2) or empty")
     t_ctrl = np.ascontiguousarray(t_ctrl, dtype=np.float64)
     if t_ctrl.ndim != 1 or np.any(np.diff(t_ctrl) < 0):
         raise InputError("t_ctrl: expected a non-decreasing 1-D array of times")
     x_out = np.full((t_ctrl.size, NX), np.nan)
     q_out = np.full((t_ctrl.size, 4), np.nan)
-    _run_streams(new_nav_state(), gains.to_array(), t_imu, fields["gyro"], fields["accel"],
-                 fields["t_mag"], fields["mag"], fields["t_baro"], fields["baro"],
-                 fields["t_sonar"], fields["sonar"], fields["t_gps"], fields["gps"], gps_vel,
-                 t_ctrl, x_out, q_out)
+    _run_streams(new_nav_state(), gains.to_array(), t_imu, imu["gyro"], imu["accel"],
+                 tuple(t_meas), tuple(z_meas), t_ctrl, x_out, q_out)
     return EstimatorOutput(t=t_ctrl, x_hat=x_out, quaternion=q_out)
