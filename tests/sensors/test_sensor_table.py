@@ -26,7 +26,7 @@ from quadmanip.sensors.schedule import (
     read_sensor,
     sample_times,
 )
-from quadmanip.sensors.table import SENSOR_ORDER, SENSORS
+from quadmanip.sensors.table import IMU_SENSORS, OPTIONAL_SENSORS, SENSOR_ORDER, SENSORS
 from quadmanip.sim import _sensing
 from quadmanip.sim.columns import SENSOR_COUNT_NAMES
 from quadmanip.sim.sensing import build_sensing
@@ -40,8 +40,9 @@ SEED = 11
 def test_every_reading_has_a_measurement_kind_and_every_kind_a_sensor():
     fed = [k.measurement for k in SENSORS if k.measurement is not None]
     assert sorted(fed) == sorted(MEAS_NAMES)  # one sensor per kind, no kind unfed
-    imu = [k.name for k in SENSORS if k.measurement is None]
-    assert imu == ["gyro", "accel"]  # the IMU drives the step
+    # the IMU drives the step: it feeds no kind, and every other sensor can be disabled
+    assert all(SENSORS[SENSOR_ORDER.index(n)].measurement is None for n in IMU_SENSORS)
+    assert set(OPTIONAL_SENSORS) | set(IMU_SENSORS) == set(SENSOR_ORDER)
     for k in SENSORS:  # a reading fills its kind's slot in the estimator's queue
         if k.measurement is not None:
             assert k.width >= MEAS_WIDTH[MEAS_NAMES.index(k.measurement)]

@@ -38,7 +38,8 @@ from .specs import (
     SensorSuite,
 )
 
-__all__ = ["N_SENSORS", "SENSORS", "SENSOR_ORDER", "SensorKind", "sensor_index"]
+__all__ = ["IMU_SENSORS", "N_SENSORS", "OPTIONAL_SENSORS", "SENSORS", "SENSOR_ORDER",
+           "SensorKind", "sensor_index"]
 
 
 def _own_rate(suite: SensorSuite, name: str) -> float:
@@ -66,7 +67,8 @@ class SensorKind:
     #: entries of the sensor's own state (biases, drift, GPS error)
     n_state: int
     #: the estimator's measurement kind its readings feed (``navigation.MEAS_KINDS``);
-    #: None for the IMU (gyro, accelerometer), whose reading drives the estimator's step
+    #: None for the IMU (gyro, accelerometer), whose reading drives the estimator's step,
+    #: and for a sensor that is only recorded
     measurement: str | None
     #: the spec's ``initial_state(rng)`` draws a turn-on state before the noise
     has_state: bool = False
@@ -119,6 +121,10 @@ SENSORS: tuple[SensorKind, ...] = (
 )
 SENSOR_ORDER: tuple[str, ...] = tuple(s.name for s in SENSORS)
 N_SENSORS = len(SENSORS)
+#: The IMU: read together at the gyro's rate, its reading drives the estimator's step,
+#: always read (every other sensor may be disabled in a scenario)
+IMU_SENSORS: tuple[str, ...] = ("gyro", "accel")
+OPTIONAL_SENSORS: tuple[str, ...] = tuple(n for n in SENSOR_ORDER if n not in IMU_SENSORS)
 
 
 def sensor_index(name: str) -> int:

@@ -47,7 +47,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model, model_validator
 
 from .._fields import Count, Real
 from .._validate import parse_toml, read_text, validation_message
@@ -56,15 +56,8 @@ from ..control.registry import MISSION_CONTROLLERS as _CONTROLLER_NAMES
 from ..errors import InputError, QuadmanipWarning
 from ..estimation.registry import ESTIMATOR_KINDS, ESTIMATORS
 from ..params import NAMED_SETS, SystemParams, load_params, with_overrides
-from ..sensors import (
-    AccelSpec,
-    BaroSpec,
-    GpsSpec,
-    GyroSpec,
-    MagSpec,
-    SensorSuite,
-    SonarSpec,
-)
+from ..sensors import SensorSuite
+from ..sensors.table import OPTIONAL_SENSORS
 from ..state import NQ, NV
 
 __all__ = [
@@ -196,7 +189,16 @@ class SimSpec(BaseModel):
         return round(self.control_period / self.step)
 
 
-class SensorsSpec(BaseModel):
+#: One spec table per sensor of the suite (``[sensors.gyro]`` ... ``[sensors.gps]``),
+#: derived from :class:`~quadmanip.sensors.SensorSuite`'s fields, so a sensor added
+#: there (and to the sensor table) is configurable here without an edit.
+_SensorTables = create_model(
+    "_SensorTables", __config__=_CFG,
+    **{name: (info.annotation, Field(default_factory=info.annotation))
+       for name, info in SensorSuite.model_fields.items()})
+
+
+class SensorsSpec(_SensorTables):  # type: ignore[misc,valid-type]
     """The simulated sensors of ``estimator = "dcm"``: seed and spec overrides.
 
     Each sensor table takes the fields of its spec record
@@ -217,20 +219,13 @@ class SensorsSpec(BaseModel):
                              description="s the estimator runs before t = 0 with the vehicle "
                                          "at rest at its initial state (board on the pad); "
                                          "rounded to whole integration steps")
-    disabled: tuple[Literal["mag", "baro", "sonar", "gps"], ...] = Field(
+    disabled: tuple[Literal[OPTIONAL_SENSORS], ...] = Field(  # type: ignore[valid-type]
         (), description="sensors that give no reading (not fitted, or no signal: a GPS "
                         "indoors); the IMU cannot be disabled")
-    gyro: GyroSpec = Field(default_factory=GyroSpec)
-    accel: AccelSpec = Field(default_factory=AccelSpec)
-    mag: MagSpec = Field(default_factory=MagSpec)
-    baro: BaroSpec = Field(default_factory=BaroSpec)
-    sonar: SonarSpec = Field(default_factory=SonarSpec)
-    gps: GpsSpec = Field(default_factory=GpsSpec)
 
     def suite(self) -> SensorSuite:
         """The sensor suite (noiseless if asked)."""
-        s = SensorSuite(gyro=self.gyro, accel=self.accel, mag=self.mag, baro=self.baro,
-                        sonar=self.sonar, gps=self.gps)
+        s = SensorSuite(**{name: getattr(self, name) for name in SensorSuite.model_fields})
         return s.noiseless() if self.noiseless else s
 
 

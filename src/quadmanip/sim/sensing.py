@@ -23,7 +23,7 @@ from ..estimation import NavGains
 from ..estimation.navigation import NNS, new_nav_state
 from ..sensors import SensorStreams, SensorSuite
 from ..sensors.schedule import delay_line, draw_sensor
-from ..sensors.table import SENSORS
+from ..sensors.table import OPTIONAL_SENSORS, SENSORS
 from ..state import NX
 from . import _sensing as K
 
@@ -100,11 +100,10 @@ def build_sensing(suite: SensorSuite, seed: int, duration: float, step: float,
                              f"sensors.gyro.rate_hz = {suite.gyro.rate_hz:g} Hz (one IMU read)")
         for name, r in zip(K.SENSOR_ORDER, rates, strict=True):
             _rate_ok(name, r, step)
-    optional = tuple(k.name for k in SENSORS if k.measurement is not None)
     for name in disabled:
-        if name not in optional:
+        if name not in OPTIONAL_SENSORS:
             raise InputError(f"sensors.disabled: {name!r}; allowed: "
-                             f"{', '.join(optional)} (the IMU is always read)")
+                             f"{', '.join(OPTIONAL_SENSORS)} (the IMU is always read)")
     line = delay_line(max(latencies), step)
     n_pre = int(round(preflight / step)) if enabled else 0
     t_pre = n_pre * step
