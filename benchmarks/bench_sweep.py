@@ -8,8 +8,12 @@ For N in ``--n`` (default 1 10 100 1000), each on random missions
 * ``batch xT``: ``simulate_batch(missions, threads=T)`` end to end (engines built,
   flown, assembled, summarised: what a sweep pays), T = 1 and ``--threads``;
 * ``batch loop xT``: the compiled call alone (``quadmanip.sim.batch._fly_wave`` over
-  the engines of min(N, ``--loop-max``) missions, built beforehand): the batch loop's
-  own rate (the issue's 0.9e6 vehicle-steps/s target is about this);
+  the engines of min(N, ``--loop-max``) missions, built beforehand): the flights and
+  each vehicle's figures (the summary's compiled pass, ``quadmanip.sim._post``), the
+  batch loop's own rate (the issue's 0.9e6 vehicle-steps/s target is about this);
+* ``phases`` (``--phases``): CPU microseconds per vehicle-step of each stage of the end
+  to end path at one thread -- engines built, the compiled call, the results turned
+  into summaries (``Engine.result`` + ``SimResult.summary``, no log kept);
 * ``mujoco.rollout xT``: MuJoCo's multithreaded batch on the project's MJCF of the
   same system (:func:`quadmanip.export.export_mjcf`), RK4 at the same 1.8 ms step,
   ``--threads`` threads, constant hover thrust, ``mjcb_time`` set to NULL as in
@@ -76,6 +80,32 @@ def loop_rate(scs: list, threads: int) -> tuple[float, float]:
     assert wave.out is not None and not wave.out[0].any(), "a run stopped early"
     steps = sum(e.n_samples * e.scenario.sim.substeps for _, e in engs)
     return steps / wall, steps / cpu
+
+
+def phases(scs: list) -> dict[str, float]:
+    """CPU us per vehicle-step of building the engines, the compiled call (one thread)
+    and turning its output into summaries (no log kept)."""
+    from quadmanip.sim import Engine
+    from quadmanip.sim.batch import _finish, _fly_wave, _small_pages, _Wave
+
+    def build() -> list:
+        with _small_pages():  # as simulate_batch builds them
+            return [(i, Engine(sc)) for i, sc in enumerate(scs)]
+
+    engs, _, c_build = timed(build)
+    wave = _Wave(None, engs)
+    _, _, c_fly = timed(lambda: _fly_wave(wave, 1))
+    assert wave.out is not None
+    st, ke, vr = wave.out
+
+    def finish() -> list:
+        return [_finish(i, e, (int(st[j]), int(ke[j]), int(vr[j])), wave.posts[j], False)
+                for j, (i, e) in enumerate(engs)]
+
+    runs, _, c_fin = timed(finish)
+    steps = sum(r.vehicle_steps for r in runs)
+    return {"build": c_build / steps * 1e6, "compiled call": c_fly / steps * 1e6,
+            "summaries": c_fin / steps * 1e6}
 
 
 def backend_rate(scs_runs: list, backend: str, workers: int) -> tuple[float, float]:
@@ -182,6 +212,8 @@ def main() -> None:
                     help="largest N also flown at one thread (the efficiency reference)")
     ap.add_argument("--loop-max", type=int, default=64,
                     help="most engines alive for the loop-only rows (memory)")
+    ap.add_argument("--phases", action="store_true",
+                    help="also the CPU cost per vehicle-step of each end-to-end stage")
     ap.add_argument("--mujoco-steps", type=int, default=2000)
     ap.add_argument("--rotorpy-steps", type=int, default=50)
     args = ap.parse_args()
@@ -230,6 +262,10 @@ def main() -> None:
         if b1 is not None:
             row(n, "batch x1", b1, None, mj)
         row(n, f"batch x{T}", batch_rate(scs, T), b1, mj)
+        if args.phases:
+            ph = phases(scs[:args.loop_max])
+            print(f"{min(n, args.loop_max):>5} phases, CPU us per vehicle-step: " + ", ".join(
+                f"{k} {v:.3f}" for k, v in ph.items()) + f"  [{_load()}]", flush=True)
         if n <= args.backends_max_n:
             for be in args.backends:
                 row(n, f"{be} x{T}", backend_rate(runs, be, T), b1, mj)

@@ -37,6 +37,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from ..params import SystemParams
 
@@ -45,7 +46,10 @@ __all__ = [
     "Authority",
     "actuator_authority",
     "auto_tune_ceilings",
+    "bound_runs",
+    "bound_times_dict",
     "fmrlc_output_gains",
+    "output_bound_limits",
     "output_bound_times",
     "rated_disturbance",
 ]
@@ -182,6 +186,45 @@ _CMD_COLUMNS = {"z": "T_cmd", "phi": "tau1_cmd", "theta": "tau2_cmd", "psi": "ta
                 "theta1": "tau_j1_cmd", "theta2": "tau_j2_cmd"}
 
 
+def output_bound_limits(params: SystemParams) -> tuple[np.ndarray, np.ndarray]:
+    """``(lo, hi)`` per loop of :data:`LOOPS` (the command entries' order): a command
+    ``u`` is at its bound when ``u >= hi`` or ``u <= lo`` -- ``[thrust_min, thrust_max]``
+    for Z, ``(-u_max, u_max)`` for the others, less 0.1 % (a command on the bound
+    counts).  ``|u| >= c`` is ``u >= c or u <= -c`` exactly."""
+    au = actuator_authority(params)
+    lo = np.empty(len(LOOPS))
+    hi = np.empty(len(LOOPS))
+    for i, lp in enumerate(LOOPS):
+        if lp == "z":
+            hi[i], lo[i] = au.thrust_max * 0.999, au.thrust_min * 1.001
+        else:
+            c = au.output_universe(lp) * 0.999
+            hi[i], lo[i] = c, -c
+    return lo, hi
+
+
+@njit(cache=True, nogil=True)
+def bound_runs(u, lo, hi, counts):
+    """``counts[i] = (samples, longest run)`` of column ``i`` of ``u`` (m, len(LOOPS))
+    finite and at its bound (:func:`output_bound_limits`): the one count behind
+    :func:`output_bound_times` and the compiled summary (``quadmanip.sim._post``)."""
+    for i in range(u.shape[1]):
+        c = 0
+        run = 0
+        longest = 0
+        for k in range(u.shape[0]):
+            x = u[k, i]
+            if math.isfinite(x) and (x >= hi[i] or x <= lo[i]):
+                c += 1
+                run += 1
+                if run > longest:
+                    longest = run
+            else:
+                run = 0
+        counts[i, 0] = c
+        counts[i, 1] = longest
+
+
 def output_bound_times(cols: dict[str, np.ndarray], params: SystemParams,
                        control_period: float) -> dict[str, dict[str, float]]:
     """Per loop, how long its command sat at or beyond its actuator's bound.
@@ -190,20 +233,15 @@ def output_bound_times(cols: dict[str, np.ndarray], params: SystemParams,
     time [s] with the command outside ``(-u_max, u_max)`` (``[thrust_min,
     thrust_max]`` for Z) less 0.1 % (a command on the bound counts).
     """
-    au = actuator_authority(params)
-    out: dict[str, dict[str, float]] = {}
-    for lp, col in _CMD_COLUMNS.items():
-        u = np.asarray(cols[col], dtype=float)
-        if lp == "z":
-            hit = (u >= au.thrust_max * 0.999) | (u <= au.thrust_min * 1.001)
-        else:
-            hit = np.abs(u) >= au.output_universe(lp) * 0.999
-        hit &= np.isfinite(u)
-        longest = 0
-        if hit.any():
-            # lengths of the runs of True
-            edges = np.flatnonzero(np.diff(np.concatenate(([0], hit.view(np.int8), [0]))))
-            longest = int(np.max(edges[1::2] - edges[::2]))
-        out[lp] = {"time_s": float(hit.sum() * control_period),
-                   "longest_s": float(longest * control_period)}
-    return out
+    lo, hi = output_bound_limits(params)
+    u = np.column_stack([np.asarray(cols[_CMD_COLUMNS[lp]], dtype=float) for lp in LOOPS])
+    counts = np.zeros((len(LOOPS), 2), dtype=np.int64)
+    bound_runs(u, lo, hi, counts)
+    return bound_times_dict(counts, control_period)
+
+
+def bound_times_dict(counts: np.ndarray, control_period: float) -> dict[str, dict[str, float]]:
+    """:func:`output_bound_times`'s dictionary from :func:`bound_runs`' counts."""
+    return {lp: {"time_s": float(int(counts[i, 0]) * control_period),
+                 "longest_s": float(int(counts[i, 1]) * control_period)}
+            for i, lp in enumerate(LOOPS)}

@@ -11,12 +11,14 @@ Inside the loop (:func:`log_sample`) only raw signals are copied -- no kinematic
     the rest of :data:`~quadmanip.sim.columns.LOG_COLUMNS`: PWM, applied and
     commanded inputs, rotor speeds, payload, sensor counts.
 
-After the run :func:`assemble` builds the :data:`LOG_COLUMNS` table at the stored
-samples and the summary's full-rate columns, computing the end-effector pose, its
-desired pose and the two errors in one compiled pass over the logged states
-(:func:`ee_columns`).  Moving that out of the loop saved ~1.1 us per sample (two
-forward kinematics and an error angle, issue 9); the pass costs ~0.3 us per sample
-once (``benchmarks/bench_mission.py``).
+After the run the summary's pass (:func:`quadmanip.sim._post.post_run`, compiled)
+makes the end-effector pose, its desired pose and the two errors (:func:`ee_row`) and
+the figures from ``full``; when the log is kept, :func:`assemble` builds the
+:data:`LOG_COLUMNS` table at the stored samples from ``full``, ``stored`` and those
+end-effector columns (or, without them, computes them: :func:`ee_columns`).  Moving
+the kinematics out of the loop saved ~1.1 us per sample (two forward kinematics and an
+error angle, issue 9); the pass costs ~0.3 us per sample once
+(``benchmarks/bench_mission.py``).
 """
 
 from __future__ import annotations
@@ -58,7 +60,7 @@ from ._sensing import N_SENSORS, S_ACCEL, ST_COUNT
 from .columns import COL, EST_NAMES, LOG_COLUMNS, N_LOG, SENSOR_COUNT_NAMES
 
 __all__ = ["FULL", "STORED", "STORED_ONLY", "assemble", "ee_columns", "ee_position_error",
-           "full_table", "log_sample"]
+           "ee_row", "full_table", "log_sample"]
 
 #: Number of vehicle entries of ``q`` (and of ``v``) the controller's view logs.
 N_EST = len(EST_NAMES) // 2
@@ -133,30 +135,47 @@ def log_sample(log, k, x, ref, cmd, meas, mem, sensing):
             srow[S_COUNTS + i] = 0.0
 
 
+@njit(cache=True, inline="always")
+def ee_row(p, q, q_level, T, Td, ang, row):
+    """``row`` (14,) = the end-effector pose (x, y, z, phi, theta, psi) at ``q``, the
+    desired one at ``q_level`` (the planned, level configuration), the position error
+    [m] and the rotation angle between the two frames [rad] (thesis-notes: not Euler
+    differences); ``T``, ``Td`` (4, 4) and ``ang`` (3,) scratch.  One forward kinematics
+    per configuration (``ee_pose_kernel`` is the same transform and ZYX angles): the one
+    place the log's end-effector columns are made (:func:`ee_columns`, and the summary's
+    pass :func:`quadmanip.sim._post.post_run`)."""
+    forward_kinematics_kernel(p, q, T)
+    forward_kinematics_kernel(p, q_level, Td)
+    for i in range(3):
+        row[i] = T[i, 3]
+        row[6 + i] = Td[i, 3]
+    euler_zyx(T[:3, :3], ang)
+    for i in range(3):
+        row[3 + i] = ang[i]
+    euler_zyx(Td[:3, :3], ang)
+    for i in range(3):
+        row[9 + i] = ang[i]
+    row[12] = math.sqrt((T[0, 3] - Td[0, 3]) ** 2 + (T[1, 3] - Td[1, 3]) ** 2
+                        + (T[2, 3] - Td[2, 3]) ** 2)
+    row[13] = rotation_angle(T[:3, :3], Td[:3, :3])
+
+
 @njit(cache=True, nogil=True)  # nogil: a batch assembles its runs on several threads
 def ee_columns(p, q, q_level, ee, ee_d, pos_err, rot_err):
     """End-effector pose of each row of ``q`` (n, 8) and of ``q_level`` (the planned,
     level configuration), the position error [m] and the rotation angle between the
-    two frames [rad] (thesis-notes: not Euler differences).  One forward kinematics
-    per configuration (``ee_pose_kernel`` is the same transform and ZYX angles)."""
+    two frames [rad] (:func:`ee_row`)."""
     T = np.empty((4, 4))
     Td = np.empty((4, 4))
     ang = np.empty(3)
+    row = np.empty(14)
     for k in range(q.shape[0]):
-        forward_kinematics_kernel(p, q[k], T)
-        forward_kinematics_kernel(p, q_level[k], Td)
-        for i in range(3):
-            ee[k, i] = T[i, 3]
-            ee_d[k, i] = Td[i, 3]
-        euler_zyx(T[:3, :3], ang)
-        for i in range(3):
-            ee[k, 3 + i] = ang[i]
-        euler_zyx(Td[:3, :3], ang)
-        for i in range(3):
-            ee_d[k, 3 + i] = ang[i]
-        pos_err[k] = math.sqrt((T[0, 3] - Td[0, 3]) ** 2 + (T[1, 3] - Td[1, 3]) ** 2
-                               + (T[2, 3] - Td[2, 3]) ** 2)
-        rot_err[k] = rotation_angle(T[:3, :3], Td[:3, :3])
+        ee_row(p, q[k], q_level[k], T, Td, ang, row)
+        for i in range(6):
+            ee[k, i] = row[i]
+            ee_d[k, i] = row[6 + i]
+        pos_err[k] = row[12]
+        rot_err[k] = row[13]
 
 
 #: The stored log's blocks: (first LOG_COLUMNS name, offset in ``stored``, width).
@@ -193,8 +212,11 @@ def ee_position_error(full: np.ndarray, p: np.ndarray) -> np.ndarray:
     return _ee_from_full(full, p)[2]
 
 
-def full_table(full: np.ndarray, Tc: float, p: np.ndarray, has_arm: bool) -> np.ndarray:
-    """The full-rate columns of LOG_COLUMNS that derive from ``full`` (others NaN)."""
+def full_table(full: np.ndarray, Tc: float, p: np.ndarray, has_arm: bool,
+               ee: np.ndarray | None = None) -> np.ndarray:
+    """The full-rate columns of LOG_COLUMNS that derive from ``full`` (others NaN);
+    ``ee`` (n, 14): the end-effector columns already made (:func:`ee_row`'s, by the
+    summary's pass), else they are made here."""
     n = full.shape[0]
     out = np.full((n, N_LOG), np.nan)
     out[:, COL["t"]] = np.arange(n) * Tc
@@ -215,7 +237,10 @@ def full_table(full: np.ndarray, Tc: float, p: np.ndarray, has_arm: bool) -> np.
             out[:, qd + i] = ref[:, j]
         out[:, qd + IPHI] = full[:, F_PHI_D]
         out[:, qd + ITHETA] = full[:, F_THETA_D]
-        ee, ee_d, pe, re = _ee_from_full(full, p)
+        if ee is not None:
+            ee, ee_d, pe, re = ee[:n, :6], ee[:n, 6:12], ee[:n, 12], ee[:n, 13]
+        else:
+            ee, ee_d, pe, re = _ee_from_full(full, p)
         e0, e1 = COL["x_ee"], COL["x_ee_d"]
         out[:, e0:e0 + 6] = ee
         out[:, e1:e1 + 6] = ee_d
@@ -234,11 +259,11 @@ def full_table(full: np.ndarray, Tc: float, p: np.ndarray, has_arm: bool) -> np.
 
 
 def assemble(full: np.ndarray, stored: np.ndarray, every: int, Tc: float, p: np.ndarray,
-             has_arm: bool) -> tuple[np.ndarray, np.ndarray]:
+             has_arm: bool, ee: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """``(log, full_table)``: the LOG_COLUMNS table at the stored samples (every
     ``every``-th of the ``len(full)`` samples) and the full-rate table (the stored
-    columns NaN between stored samples) the summary reads."""
-    tab = full_table(full, Tc, p, has_arm)
+    columns NaN between stored samples); ``ee`` as :func:`full_table`."""
+    tab = full_table(full, Tc, p, has_arm, ee)
     # every sample stored: the table itself (a copy of it cost ~10 % of the post-run pass)
     log = tab if every == 1 else tab[::every].copy()
     m = log.shape[0]

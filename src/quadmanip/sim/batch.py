@@ -56,6 +56,7 @@ import threading
 from collections import deque
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -69,7 +70,9 @@ from ..control import CompiledController
 from ..errors import InputError
 from . import _loop
 from ._log import F_SIZE, S_SIZE
+from ._post import post_run, samples_kept
 from .engine import Engine
+from .result import post_bundle
 from .scenario import Scenario
 
 __all__ = ["BatchRun", "iter_batch", "simulate_batch", "threading_layer"]
@@ -88,33 +91,59 @@ def _fly(pk, rk, ck, b, k1):
                            alloc, guard, mem, log)
 
 
+@njit(cache=True, inline="always")
+def _vehicle(pk, rk, ck, b, post, k1, v, status, k_end, var):
+    """Vehicle ``v``: its flight, then its figures (the summary's pass over the samples
+    it keeps, :func:`~quadmanip.sim._post.post_run`, what ``simulate()`` runs after it)."""
+    st, ke, vr = _fly(pk, rk, ck, b, k1)
+    status[v] = st
+    k_end[v] = ke
+    var[v] = vr
+    post_run(post, b[9], samples_kept(st, ke, k1))
+
+
 @njit(cache=True, parallel=True, nogil=True)
-def _batch_parallel(pk, rk, ck, bundles, k1, status, k_end, var):
+def _batch_parallel(pk, rk, ck, bundles, posts, k1, status, k_end, var):
     """Every vehicle of ``bundles`` (a typed list of Engine bundles) over its ``k1[v]``
-    samples, vehicles across the numba threads; ``status``, ``k_end``, ``var`` per
-    vehicle as :func:`~quadmanip.sim._loop.run_chunk` returns them."""
+    samples and its figures into ``posts[v]`` (post bundles), vehicles across the numba
+    threads; ``status``, ``k_end``, ``var`` per vehicle as
+    :func:`~quadmanip.sim._loop.run_chunk` returns them."""
     literally(pk)
     literally(rk)
     literally(ck)
     for j in prange(len(bundles)):
         v = np.int64(j)  # prange's index is unsigned; the typed list takes a signed one
-        st, ke, vr = _fly(pk, rk, ck, bundles[v], k1[v])
-        status[v] = st
-        k_end[v] = ke
-        var[v] = vr
+        _vehicle(pk, rk, ck, bundles[v], posts[v], k1[v], v, status, k_end, var)
 
 
 @njit(cache=True, nogil=True)
-def _batch_serial(pk, rk, ck, bundles, k1, status, k_end, var):
+def _batch_serial(pk, rk, ck, bundles, posts, k1, status, k_end, var):
     """:func:`_batch_parallel` on the calling thread (no parallel region)."""
     literally(pk)
     literally(rk)
     literally(ck)
     for v in range(len(bundles)):
-        st, ke, vr = _fly(pk, rk, ck, bundles[v], k1[v])
-        status[v] = st
-        k_end[v] = ke
-        var[v] = vr
+        _vehicle(pk, rk, ck, bundles[v], posts[v], k1[v], v, status, k_end, var)
+
+
+@contextmanager
+def _small_pages() -> Iterator[None]:
+    """numpy's ``madvise(MADV_HUGEPAGE)`` on large arrays off while an engine allocates
+    its logs (numpy's default on Linux).  Measured on this project's machine
+    (transparent huge pages in ``madvise`` mode, ``defrag = madvise``; ``AnonHugePages``
+    stays 0 kB: the kernel compacts and fails): ``np.full`` of a 60 s mission's 11 MB
+    full-rate log on fresh memory costs 40-58 ms with the advice, 5 ms without it --
+    1.7 of the 1.9 us per vehicle-step that building the engines cost.  Only a hint to
+    the kernel: the arrays are the same either way."""
+    setter = getattr(np._core.multiarray, "_set_madvise_hugepage", None)
+    if setter is None:  # a numpy without the switch: nothing to turn off
+        yield
+        return
+    before = setter(False)
+    try:
+        yield
+    finally:
+        setter(before)
 
 
 def threading_layer() -> str:
@@ -173,6 +202,8 @@ class _Wave:
     key: Any
     engines: list[tuple[int, Engine]]
     out: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+    keep_log: bool = False
+    posts: list[tuple[Any, ...]] = field(default_factory=list)
 
 
 def _fly_wave(wave: _Wave, threads: int) -> None:
@@ -180,28 +211,32 @@ def _fly_wave(wave: _Wave, threads: int) -> None:
     engs = [e for _, e in wave.engines]
     n = len(engs)
     bl = List([e.bundles() for e in engs])
+    wave.posts = [post_bundle(e, wave.keep_log) for e in engs]
+    pl = List(wave.posts)
     k1 = np.array([e.n_samples for e in engs], dtype=np.int64)
     status = np.zeros(n, dtype=np.int64)
     k_end = np.zeros(n, dtype=np.int64)
     var = np.zeros(n, dtype=np.int64)
     kinds = engs[0]._kinds
     if threads > 1 and n > 1:
-        fn = specialised(_batch_parallel, kinds, bl, k1, status, k_end, var)
+        fn = specialised(_batch_parallel, kinds, bl, pl, k1, status, k_end, var)
         with _LAUNCH:
             # both settings are per launching thread (numba docs)
             numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
             numba.set_parallel_chunksize(1)
-            fn(*kinds, bl, k1, status, k_end, var)
+            fn(*kinds, bl, pl, k1, status, k_end, var)
     else:
-        specialised(_batch_serial, kinds, bl, k1, status, k_end, var)(
-            *kinds, bl, k1, status, k_end, var)
+        specialised(_batch_serial, kinds, bl, pl, k1, status, k_end, var)(
+            *kinds, bl, pl, k1, status, k_end, var)
     wave.out = (status, k_end, var)
 
 
-def _finish(i: int, e: Engine, out: tuple[int, int, int], keep_log: bool) -> BatchRun:
-    """Engine ``e``'s result as :meth:`Engine.run` ends it (the one result assembly)."""
+def _finish(i: int, e: Engine, out: tuple[int, int, int], post: tuple[Any, ...],
+            keep_log: bool) -> BatchRun:
+    """Engine ``e``'s result as :meth:`Engine.run` ends it (the one result assembly),
+    its figures already made by the compiled call (``post``)."""
     e.finish(*out, e.n_samples)
-    res = e.result()
+    res = e.result(post, keep_log)
     summ = res.summary()
     steps = int(round(float(summ.get("sim_time_s", 0.0)) / e.scenario.sim.step))
     return BatchRun(i, e.scenario, res.status, res.message, summ,
@@ -237,7 +272,8 @@ def iter_batch(scenarios: Sequence[Scenario], *, threads: int | None = None,
 
     def build(i: int) -> Engine | BatchRun:
         try:
-            return Engine(scenarios[i], controller=ctrls[i])
+            with _small_pages():
+                return Engine(scenarios[i], controller=ctrls[i])
         except Exception as exc:  # noqa: BLE001 - recorded, or raised with the run named
             if errors == "raise":
                 if isinstance(exc, InputError):
@@ -266,7 +302,7 @@ def iter_batch(scenarios: Sequence[Scenario], *, threads: int | None = None,
                 yield e
                 continue
             key = (e._kinds, numba.typeof(e.bundles()))
-            w, size = open_.get(key, (_Wave(key, []), 0))
+            w, size = open_.get(key, (_Wave(key, [], keep_log=keep_log), 0))
             w.engines.append((i, e))
             size += _log_bytes(e.scenario)
             if size >= wave_bytes and len(w.engines) >= floor:
@@ -296,8 +332,9 @@ def iter_batch(scenarios: Sequence[Scenario], *, threads: int | None = None,
             yield posting.popleft()[1].result()
         for j, (i, e) in enumerate(wave.engines):
             out = (int(status[j]), int(k_end[j]), int(var[j]))
-            posting.append((w, post.submit(_finish, i, e, out, keep_log)))
+            posting.append((w, post.submit(_finish, i, e, out, wave.posts[j], keep_log)))
         wave.engines = []
+        wave.posts = []
 
     try:
         w = 0

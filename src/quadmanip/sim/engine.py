@@ -54,11 +54,11 @@ from ._log import (
     full_table,
 )
 from ._sensing import S_ACCEL
-from .columns import COL, SENSOR_COUNT_NAMES
+from .columns import COL
 from .envelope import Envelope, lost_radius
 from .plants import PLANT_KINDS, ground_floor, plant_constants, plant_id
 from .references import reference_id
-from .result import SimResult, divergence
+from .result import SimResult, divergence, mission_result
 from .rig import RIG_AXES, rig_gains
 from .scenario import Scenario, ScenarioError, default_scenario
 from .sensing import build_sensing
@@ -342,9 +342,13 @@ class Engine:
         self.advance(progress=progress, stop_when_lost=True)
         return self.result()
 
-    def result(self) -> SimResult:
+    def result(self, post: tuple[Any, ...] | None = None, keep_log: bool = True) -> SimResult:
         """The :class:`SimResult` of the samples run so far (wall time: since the
-        engine was built)."""
+        engine was built).  A mission's status, figures and log come from the compiled
+        pass after the loop (:func:`quadmanip.sim.result.mission_result`: ``post``, its
+        bundle when a batch ran the pass already; ``keep_log=False``, no log rows)."""
+        if self._has_arm and not self.scenario.is_rig:
+            return mission_result(self, post, keep_log)
         sc = self.scenario
         if self.status == STATUS_OK:
             status, msg, n_keep = "completed", "", self.k
@@ -353,26 +357,7 @@ class Engine:
             status = "diverged"
         log, full = assemble(self._full[:n_keep], self._stored, self.every, self.Tc,
                              self._p_true, self._has_arm)
-        sensor_counts: dict[str, int] | None = None
-        if self._has_arm and not sc.is_rig:  # the envelope, over the full-rate EE error
-            verdict = Envelope(lost_radius(sc.sim.lost_radius, sc.estimator), sc.sim.lost_time,
-                               self.Tc, self.params).update(full, 0, full.shape[0])
-            if verdict is not None:
-                status, msg = "lost", verdict.message
-                same = full is log
-                log = log[log[:, COL["t"]] <= verdict.t + 1e-9 * self.Tc].copy()
-                full = log if same else full[:verdict.k + 1].copy()
-                if self.sensing is not None:
-                    # the readings of the kept samples, not of however far the loop ran
-                    # past the verdict (simulate() stops at the next chunk, a batch at
-                    # the mission's end): the same figure whoever flew it
-                    counts = self.sensing.counts()
-                    last = log[-1]
-                    for name, col in zip(COUNTED_SENSORS, SENSOR_COUNT_NAMES, strict=True):
-                        counts[name] = int(last[COL[col]])
-                    counts["accel"] = counts["gyro"]  # read with the gyro
-                    sensor_counts = counts
         wall = time.perf_counter() - self._t_start
         return SimResult(status, msg, log, sc, self.params, self.plan, wall,  # type: ignore[arg-type]
                          self.events, self.holds, self.sensing,
-                         None if full is log else full, sensor_counts)
+                         None if full is log else full, None)

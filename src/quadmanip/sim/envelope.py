@@ -26,11 +26,32 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from ..params import SystemParams
 from .columns import COL, LOG_COLUMNS
 
-__all__ = ["Envelope", "LostVerdict", "lost_radius"]
+__all__ = ["Envelope", "LostVerdict", "first_exit_scan", "lost_cause", "lost_radius"]
+
+
+@njit(cache=True, nogil=True)
+def first_exit_scan(err, k0, radius, n_hold, streak):
+    """The envelope's rule over the errors ``err`` of samples ``k0 ..``: ``(since, k,
+    streak)`` of the first stay outside ``radius`` (NaN counts as outside) lasting
+    ``n_hold`` samples -- its first sample and the one that completes it, ``(-1, -1,
+    .)`` if none -- and the first sample of the stay still open at the end (-1 if
+    none).  ``streak`` carries that across calls: :meth:`Envelope.first_exit` chunk by
+    chunk, and the summary's pass (``quadmanip.sim._post``) over a whole run."""
+    s = streak
+    for i in range(err.shape[0]):
+        if err[i] <= radius:
+            s = -1
+        else:
+            if s < 0:
+                s = k0 + i
+            if k0 + i - s + 1 >= n_hold:
+                return s, s + n_hold - 1, s
+    return -1, -1, s
 
 
 def lost_radius(radius: float | None, estimator: str) -> float:
@@ -90,30 +111,25 @@ class Envelope:
         """Check the errors ``err`` of samples ``k0 ..``; ``(since, k)`` of the first stay
         outside of ``hold_time`` (its first sample and the one that completes it), else
         None.  Keeps the streak across calls."""
-        out = ~(err <= self.radius)  # NaN counts as outside
-        # runs [a, b) of samples outside, chunk-relative
-        edges = np.flatnonzero(np.diff(np.concatenate(([0], out.astype(np.int8), [0]))))
-        starts, ends = edges[::2], edges[1::2]
-        carried = self._streak_start
-        for a, b in zip(starts, ends, strict=True):
-            s = carried if (a == 0 and carried >= 0) else k0 + int(a)
-            if k0 + int(b) - s >= self.n_hold:
-                return s, s + self.n_hold - 1
-        if out.size and out[-1]:
-            a = int(starts[-1])
-            self._streak_start = carried if (a == 0 and carried >= 0) else k0 + a
-        else:
-            self._streak_start = -1
-        return None
+        since, k, self._streak_start = first_exit_scan(
+            np.ascontiguousarray(err, dtype=float), k0, self.radius, self.n_hold,
+            self._streak_start)
+        return None if k < 0 else (since, k)
 
     def _verdict(self, log: np.ndarray, since: int, k: int) -> LostVerdict:
-        from ..control.authority import output_bound_times
-
         w = log[since:k + 1]
-        cols = {n: w[:, i] for i, n in enumerate(LOG_COLUMNS)}
-        bounds = output_bound_times(cols, self.params, self.Tc)
-        hit = [f"{lp} {v['time_s']:.2f} s" for lp, v in bounds.items() if v["time_s"] > 0]
-        cause = ("loops at their output bound meanwhile: " + ", ".join(hit)) if hit else (
-            "no loop at its output bound (a loop too slow or a reference out of reach)")
+        cause = lost_cause({n: w[:, i] for i, n in enumerate(LOG_COLUMNS)}, self.params,
+                           self.Tc)
         return LostVerdict(k=k, t=float(log[k, COL["t"]]), since=float(log[since, COL["t"]]),
                            error=float(log[k, COL["ee_pos_err"]]), cause=cause)
+
+
+def lost_cause(cols: dict[str, np.ndarray], params: SystemParams, control_period: float) -> str:
+    """The cause of a lost verdict: the loops whose command (columns ``T_cmd`` ...
+    ``tau_j2_cmd`` of the lost window, one row per control sample) sat at its bound."""
+    from ..control.authority import output_bound_times
+
+    bounds = output_bound_times(cols, params, control_period)
+    hit = [f"{lp} {v['time_s']:.2f} s" for lp, v in bounds.items() if v["time_s"] > 0]
+    return ("loops at their output bound meanwhile: " + ", ".join(hit)) if hit else (
+        "no loop at its output bound (a loop too slow or a reference out of reach)")

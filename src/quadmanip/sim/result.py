@@ -4,22 +4,30 @@
 from __future__ import annotations
 
 import json
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
+from ..control.authority import LOOPS, bound_times_dict, output_bound_limits
 from ..params import SystemParams
-from ..signals import C_NAMES, STATUS_COMMAND, STATUS_TEXT
-from ..state import Q_NAMES, V_NAMES
+from ..signals import C_NAMES, STATUS_COMMAND, STATUS_OK, STATUS_TEXT
+from ..state import NU, Q_NAMES, V_NAMES
 from ..trajectory import PiecewiseQuintic
-from .columns import COL, CSV_COLUMNS, LOG_COLUMNS
+from . import _post as P
+from ._log import S_CMD, S_COUNTS, assemble
+from .columns import COL, CSV_COLUMNS, LOG_COLUMNS, N_LOG
+from .envelope import Envelope, LostVerdict, lost_cause, lost_radius
 from .scenario import Scenario
 from .sensing import Sensing
-from .summary import EventWindow, HoldWindow, summarize, summarize_rig
+from .summary import EventWindow, HoldWindow, figures_dict, summarize, summarize_rig
 
-__all__ = ["SimResult"]
+if TYPE_CHECKING:
+    from .engine import Engine
+
+__all__ = ["SimResult", "mission_result", "post_bundle"]
 
 _X_NAMES = Q_NAMES + V_NAMES
 
@@ -69,6 +77,9 @@ class SimResult:
     #: judged lost: the readings of its kept samples, from the log's count columns);
     #: None: the sensing state's counts.
     sensor_counts: dict[str, int] | None = None
+    #: A mission's figures (:data:`quadmanip.sim._post.FIGURES`, computed by the compiled
+    #: pass after the loop) that :meth:`summary` reports; None: computed from the log.
+    figures: np.ndarray | None = None
 
     def sensor_streams(self) -> Any:
         """The sensor readings of the run (:class:`~quadmanip.sensors.SensorStreams`);
@@ -103,6 +114,18 @@ class SimResult:
         """Figures of merit (:func:`quadmanip.sim.summary.summarize`, or
         :func:`~quadmanip.sim.summary.summarize_rig` for a rig)."""
         sc = self.scenario
+        if self.figures is not None and not sc.is_rig:
+            every = int(getattr(sc.sim, "log_every", 1))
+            fig = self.figures
+            out = figures_dict(
+                fig, control_period=sc.sim.control_period, events=self.events,
+                holds=self.holds, status=self.status, message=self.message,
+                wall_time=self.wall_time, duration=sc.duration)
+            counts = fig[P.FG_BOUNDS:P.FG_BOUNDS + 2 * NU].reshape(NU, 2)
+            # the commands are stored every log_every-th sample: each row stands for that many
+            out["output_bound_s"] = bound_times_dict(counts, sc.sim.control_period * every)
+            out.update(self._context())
+            return out
         tab = self.log if self.full_log is None else self.full_log
         cols = {n: tab[:, i] for i, n in enumerate(LOG_COLUMNS)}
         if sc.is_rig:
@@ -208,3 +231,88 @@ def divergence(status: int, k_end: int, var: int, x: np.ndarray, Tc: float) -> t
         what = f"{STATUS_TEXT[status]}: {_X_NAMES[var]} = {x[var]:.6g}"
         n_keep = k_end + 1
     return f"diverged at t = {t_fail:.4f} s: {what}", n_keep
+
+
+def post_bundle(e: Engine, keep_log: bool = True) -> tuple[Any, ...]:
+    """The post bundle of a mission engine ``e`` (:func:`quadmanip.sim._post.post_run`):
+    its windows, limits and envelope, and the arrays the pass writes (the figures; with
+    ``keep_log`` the log's end-effector columns)."""
+    sc = e.scenario
+    arm = e.params.arm
+    ev_a = np.array([ev.t for ev in e.events], dtype=float)
+    ev_b = np.array([ev.t + P.EVENT_WINDOW_S for ev in e.events], dtype=float)
+    h0 = np.array([h.t0 for h in e.holds], dtype=float)
+    h1 = np.array([h.t1 for h in e.holds], dtype=float)
+    jl = np.array(((arm.theta1_min, arm.theta1_max), (arm.theta2_min, arm.theta2_max)))
+    env = Envelope(lost_radius(sc.sim.lost_radius, sc.estimator), sc.sim.lost_time, e.Tc,
+                   e.params)
+    lo, hi = output_bound_limits(e.params)
+    assert len(LOOPS) == NU
+    fig = np.empty(P.figures_size(len(e.events), len(e.holds)))
+    ee = np.empty((e.n_samples if keep_log else 0, 14))
+    return (e._p_true, e.Tc, (ev_a, ev_b, h0, h1), jl, (float(env.radius), int(env.n_hold)),
+            (lo, hi), fig, ee)
+
+
+def mission_result(e: Engine, post: tuple[Any, ...] | None = None,
+                   keep_log: bool = True) -> SimResult:
+    """The :class:`SimResult` of mission engine ``e``'s samples run so far.
+
+    ``post``: its post bundle after :func:`~quadmanip.sim._post.post_run` over them
+    (a batch runs it inside its compiled call); None: run here.  The status: diverged
+    when the loop stopped, lost when the envelope's verdict (taken by the pass) says so,
+    the log and figures then cut at the verdict.  ``keep_log=False``: the log has no
+    rows (the summary needs none: :attr:`SimResult.figures`).
+    """
+    sc = e.scenario
+    Tc = e.Tc
+    if e.status == STATUS_OK:
+        status, msg, n_keep = "completed", "", e.k
+    else:
+        msg, n_keep = divergence(e.status, e._k_end, e._var, e.x, Tc)
+        status = "diverged"
+    if post is None:
+        post = post_bundle(e, keep_log)
+        P.post_run(post, e._log, n_keep)
+    fig, ee = post[6], post[7]
+    k_lost = int(fig[P.FG_LOST + 1])
+    every = e.every
+    stored = e._stored
+    if k_lost >= 0:
+        since = int(fig[P.FG_LOST])
+        # the commands of the lost window: the stored rows in it, each standing for
+        # `every` samples
+        j0, j1 = -(-since // every), k_lost // every + 1
+        u = stored[j0:j1, S_CMD:S_CMD + NU]
+        c0 = COL["T_cmd"]  # the NU command columns, in the stored block's order
+        cause = lost_cause({LOG_COLUMNS[c0 + i]: u[:, i] for i in range(NU)}, e.params,
+                           Tc * every)
+        status = "lost"
+        msg = LostVerdict(k=k_lost, t=float(k_lost * Tc), since=float(since * Tc),
+                          error=float(fig[P.FG_LOST + 2]), cause=cause).message
+    full: np.ndarray | None = None
+    if keep_log:
+        log, full = assemble(e._full[:n_keep], stored, every, Tc, e._p_true, True,
+                             ee[:n_keep] if ee.shape[0] else None)
+        if k_lost >= 0:
+            same = full is log
+            log = log[log[:, COL["t"]] <= k_lost * Tc + 1e-9 * Tc].copy()
+            full = log if same else full[:k_lost + 1].copy()
+    else:
+        log = np.empty((0, N_LOG))
+    sensor_counts: dict[str, int] | None = None
+    if k_lost >= 0 and e.sensing is not None:
+        # the readings of the kept samples, not of however far the loop ran past the
+        # verdict (simulate() stops at the next chunk, a batch at the mission's end)
+        from .engine import COUNTED_SENSORS
+
+        counts = e.sensing.counts()
+        last = stored[k_lost // every]
+        for j, name in enumerate(COUNTED_SENSORS):
+            counts[name] = int(last[S_COUNTS + j])
+        counts["accel"] = counts["gyro"]  # read with the gyro
+        sensor_counts = counts
+    wall = time.perf_counter() - e._t_start
+    return SimResult(status, msg, log, sc, e.params, e.plan, wall,  # type: ignore[arg-type]
+                     e.events, e.holds, e.sensing, None if full is log else full,
+                     sensor_counts, fig)

@@ -1,10 +1,14 @@
-"""Figures of merit computed from a simulation's time series (``summary.json``).
+"""Figures of merit of a simulation's time series (``summary.json``).
 
-Everything here is a function of the logged columns only, so it can be checked on a
-synthetic series.  Orientation errors of the end effector are rotation angles
-between the actual and desired frames (thesis-notes: the hanging arm sits on the
-ZYX singularity, Euler differences mislead); per-angle Euler errors are reported
-too, wrapped to (-pi, pi].
+The figures are computed in compiled code (:mod:`quadmanip.sim._post`): a run's from its
+raw log inside the loop's compiled world (:func:`~quadmanip.sim.simulate` and every
+vehicle of :func:`~quadmanip.sim.simulate_batch` call the same pass), and
+:func:`summarize` from a table of columns through the same series and reduction, so it
+can be checked on a synthetic series.  Python here turns the flat figures into the
+dictionary (:func:`figures_dict`).  Orientation errors of the end effector are rotation
+angles between the actual and desired frames (thesis-notes: the hanging arm sits on the
+ZYX singularity, Euler differences mislead); per-angle Euler errors are reported too,
+wrapped to (-pi, pi].
 """
 
 from __future__ import annotations
@@ -15,22 +19,18 @@ from typing import Any
 
 import numpy as np
 
-from ..rotations import rot_zyx_batch
-from ..state import Q_NAMES
-from .columns import EE_NAMES
+from ..state import Q_NAMES, V_NAMES
+from . import _post as P
+from ._post import EVENT_WINDOW_S
+from .columns import EE_NAMES, EST_NAMES
 
-__all__ = ["EventWindow", "HoldWindow", "estimation_errors", "summarize", "summarize_rig",
-           "EVENT_WINDOW_S", "THESIS_BANDS_DEG"]
+__all__ = ["EventWindow", "HoldWindow", "estimation_errors", "figures_dict", "summarize",
+           "summarize_rig", "EVENT_WINDOW_S", "THESIS_BANDS_DEG"]
 
 #: The thesis's measured steady oscillation on the rigs [deg] (Chapter 3, "Testing and
 #: Results"): roll within +-0.5 deg, pitch within +0.2 / -0.1 deg; none for yaw.
 THESIS_BANDS_DEG: dict[str, tuple[float, float] | None] = {
     "roll": (-0.5, 0.5), "pitch": (-0.1, 0.2), "yaw": None}
-
-#: Length of the window after a pick or place in which the peak deviation is taken [s].
-EVENT_WINDOW_S = 5.0
-
-_ANGLES = {"phi", "theta", "psi", "phi_ee", "theta_ee", "psi_ee"}
 
 
 @dataclass(frozen=True)
@@ -51,29 +51,53 @@ class HoldWindow:
     t1: float
 
 
-def _err(cols: Mapping[str, np.ndarray], name: str) -> np.ndarray:
-    e = cols[f"{name}_d"] - cols[name]
-    if name in _ANGLES:
-        e = np.arctan2(np.sin(e), np.cos(e))
-    return e
+#: The INPUT blocks and the columns that fill them.
+_INPUT_COLUMNS: tuple[tuple[int, tuple[str, ...]], ...] = (
+    (P.IN_Q, Q_NAMES), (P.IN_QD, tuple(f"{n}_d" for n in Q_NAMES)), (P.IN_EE, EE_NAMES),
+    (P.IN_EED, tuple(f"{n}_d" for n in EE_NAMES)), (P.IN_PE, ("ee_pos_err",)),
+    (P.IN_RE, ("ee_rot_err",)), (P.IN_SAT_ROTOR, ("sat_rotor",)),
+    (P.IN_SAT_SERVO, ("sat_servo",)), (P.IN_V, V_NAMES), (P.IN_EST_Q, EST_NAMES[:P.N_EST]),
+    (P.IN_EST_V, EST_NAMES[P.N_EST:]))
 
 
-def _stats(x: np.ndarray) -> dict[str, float]:
-    if x.size == 0:
-        return {"rms": float("nan"), "max": float("nan")}
-    return {"rms": float(np.sqrt(np.mean(x**2))), "max": float(np.max(np.abs(x)))}
+def _series(cols: Mapping[str, np.ndarray], has_est: bool) -> np.ndarray:
+    """The SERIES rows of a table of columns (absent optional columns NaN)."""
+    t = np.asarray(cols["t"], dtype=float)
+    inp = np.full((t.size, P.IN_SIZE), np.nan)
+    for off, names in _INPUT_COLUMNS:
+        for i, name in enumerate(names):
+            if name in cols:
+                inp[:, off + i] = np.asarray(cols[name], dtype=float)
+    S = np.empty((P.SE_SIZE, t.size))
+    P.series_from_inputs(inp, has_est, S)
+    S[P.SE_T] = t
+    return S
 
 
-def _wrap(e: np.ndarray) -> np.ndarray:
-    return np.arctan2(np.sin(e), np.cos(e))
+def _reduce(S: np.ndarray, events: Sequence[EventWindow], holds: Sequence[HoldWindow],
+            joint_limits: tuple[tuple[float, float], tuple[float, float]] | None,
+            has_est: bool) -> np.ndarray:
+    fig = np.empty(P.figures_size(len(events), len(holds)))
+    ev_a = np.array([ev.t for ev in events], dtype=float)
+    ev_b = np.array([ev.t + EVENT_WINDOW_S for ev in events], dtype=float)
+    h0 = np.array([h.t0 for h in holds], dtype=float)
+    h1 = np.array([h.t1 for h in holds], dtype=float)
+    jl = np.array(joint_limits if joint_limits is not None else ((0.0, 0.0), (0.0, 0.0)),
+                  dtype=float)
+    P.reduce_series(S, S.shape[1], ev_a, ev_b, h0, h1, jl, joint_limits is not None,
+                    has_est, fig)
+    return fig
 
 
-def _rot(phi: np.ndarray, theta: np.ndarray, psi: np.ndarray) -> np.ndarray:
-    """(n, 3, 3) ``Rz(psi) Ry(theta) Rx(phi)`` (:func:`quadmanip.rotations.rot_zyx`)."""
-    phi, theta, psi = (np.ascontiguousarray(a, dtype=float) for a in (phi, theta, psi))
-    R = np.empty(phi.shape + (3, 3))
-    rot_zyx_batch(phi, theta, psi, R)
-    return R
+def _pair(fig: np.ndarray, o: int) -> dict[str, float]:
+    return {"rms": float(fig[o]), "max": float(fig[o + 1])}
+
+
+def _estimation(fig: np.ndarray, t_from: float) -> dict[str, Any]:
+    out: dict[str, Any] = {"from_t_s": t_from}
+    for j, name in enumerate(P.EST_NAMES_STATS):
+        out[name] = _pair(fig, P.FG_EST + 2 * j)
+    return out
 
 
 def estimation_errors(cols: Mapping[str, np.ndarray], t_from: float = 0.0) -> dict[str, Any]:
@@ -87,25 +111,63 @@ def estimation_errors(cols: Mapping[str, np.ndarray], t_from: float = 0.0) -> di
     """
     t = np.asarray(cols["t"], dtype=float)
     w = t >= t_from
+    S = _series({k: np.asarray(v)[w] for k, v in cols.items()}, True)
+    return _estimation(_reduce(S, (), (), None, True), t_from)
 
-    def c(name: str) -> np.ndarray:
-        return np.asarray(cols[name], dtype=float)[w]
 
-    out: dict[str, Any] = {"from_t_s": t_from}
-    for n in ("phi", "theta", "psi"):
-        out[n] = _stats(_wrap(c(f"{n}_est") - c(n)))
-    Ra = _rot(c("phi"), c("theta"), c("psi"))
-    Rb = _rot(c("phi_est"), c("theta_est"), c("psi_est"))
-    A = np.einsum("nki,nkj->nij", Ra, Rb)  # Ra^T Rb
-    cos = 0.5 * (np.trace(A, axis1=1, axis2=2) - 1.0)
-    sin = 0.5 * np.sqrt((A[:, 2, 1] - A[:, 1, 2]) ** 2 + (A[:, 0, 2] - A[:, 2, 0]) ** 2
-                        + (A[:, 1, 0] - A[:, 0, 1]) ** 2)
-    out["attitude"] = _stats(np.arctan2(sin, cos))  # accurate near 0, unlike arccos
-    out["rates"] = _stats(np.sqrt(sum((c(f"{n}_est") - c(n)) ** 2 for n in ("p", "q", "r"))))
-    out["altitude"] = _stats(c("Z_est") - c("Z"))
-    out["horizontal"] = _stats(np.hypot(c("X_est") - c("X"), c("Y_est") - c("Y")))
-    out["vertical_speed"] = _stats(c("Zd_est") - c("Zd"))
-    out["horizontal_speed"] = _stats(np.hypot(c("Xd_est") - c("Xd"), c("Yd_est") - c("Yd")))
+def figures_dict(fig: np.ndarray, *, control_period: float,
+                 events: Sequence[EventWindow] = (), holds: Sequence[HoldWindow] = (),
+                 joint_limits: bool = True, estimation: bool = True,
+                 status: str = "completed", message: str = "",
+                 wall_time: float = float("nan"), duration: float | None = None,
+                 ) -> dict[str, Any]:
+    """The summary dictionary of a run from its flat figures (:data:`quadmanip.sim._post.
+    FIGURES`, with ``events`` and ``holds`` the windows they were computed over)."""
+    out: dict[str, Any] = {"status": status, "message": message,
+                           "stable": status == "completed"}
+    out["errors"] = {name: _pair(fig, P.FG_ERR + 2 * j)
+                     for j, name in enumerate(P.ERR_NAMES)}
+    out["errors"]["ee_position"] = _pair(fig, P.FG_EE_POS)
+    out["errors"]["ee_orientation"] = _pair(fig, P.FG_EE_ROT)
+    o = P.FG_SIZE
+    ev_out = []
+    for ev in events:
+        seen = fig[o + P.EV_N] > 0
+        ev_out.append({
+            "kind": ev.kind, "t": ev.t, "mass": ev.mass,
+            "peak_ee_position_deviation": float(fig[o + P.EV_PEAK_POS]) if seen else None,
+            "peak_ee_orientation_deviation": float(fig[o + P.EV_PEAK_ROT]) if seen else None,
+            "window_s": EVENT_WINDOW_S,
+        })
+        o += P.EV_SIZE
+    out["events"] = ev_out
+    hold_out = []
+    for h in holds:
+        if fig[o + P.HD_N] > 0:
+            hold_out.append({
+                "target": h.index, "t0": h.t0, "t1": h.t1,
+                "ee_position_error_mean": float(fig[o + P.HD_POS_MEAN]),
+                "ee_position_error_max": float(fig[o + P.HD_POS_MAX]),
+                "ee_orientation_error_mean": float(fig[o + P.HD_ROT_MEAN]),
+                "ee_orientation_error_max": float(fig[o + P.HD_ROT_MAX]),
+                "ee_position_error_final": float(fig[o + P.HD_POS_FINAL]),
+                "ee_orientation_error_final": float(fig[o + P.HD_ROT_FINAL]),
+            })
+        o += P.HD_SIZE
+    out["holds"] = hold_out
+    out["final_hold"] = hold_out[-1] if hold_out else None
+    out["saturation_time_s"] = {
+        "rotors": float(int(fig[P.FG_SAT]) * control_period),
+        "servos": float(int(fig[P.FG_SAT + 1]) * control_period),
+    }
+    if joint_limits:
+        viol = float(fig[P.FG_JOINT])
+        out["joint_limits"] = {"within": viol <= 1e-9, "max_violation_rad": viol}
+    if estimation:
+        out["estimation"] = _estimation(fig, 0.0)
+    n = int(fig[P.FG_N])
+    sim_time = float(fig[P.FG_T + 1] - fig[P.FG_T]) if n else 0.0
+    _timing(out, sim_time, duration, wall_time)
     return out
 
 
@@ -121,7 +183,8 @@ def summarize(cols: Mapping[str, np.ndarray], *, control_period: float,
     cols : mapping of column name to array
         At least ``t``, the eight configuration variables and the six end-effector
         variables with their ``_d``, ``ee_pos_err``, ``ee_rot_err``, ``sat_rotor``,
-        ``sat_servo``.
+        ``sat_servo``; with ``phi_est`` (and the other ``*_est`` and the velocities)
+        the estimation errors too.
     control_period : float
         Sample period [s] (saturation time = flagged samples x period).
     events, holds
@@ -129,59 +192,16 @@ def summarize(cols: Mapping[str, np.ndarray], *, control_period: float,
     joint_limits : ((lo1, hi1), (lo2, hi2)), optional
         Joint limits [rad] to check ``theta1``, ``theta2`` against.
     """
-    t = np.asarray(cols["t"], dtype=float)
-    out: dict[str, Any] = {"status": status, "message": message,
-                           "stable": status == "completed"}
-    out["errors"] = {name: _stats(_err(cols, name)) for name in Q_NAMES + EE_NAMES}
-    pos_err = np.asarray(cols["ee_pos_err"], dtype=float)
-    rot_err = np.asarray(cols["ee_rot_err"], dtype=float)
-    out["errors"]["ee_position"] = _stats(pos_err)
-    out["errors"]["ee_orientation"] = _stats(rot_err)
-    ev_out = []
-    for ev in events:
-        w = (t >= ev.t) & (t <= ev.t + EVENT_WINDOW_S)
-        ev_out.append({
-            "kind": ev.kind, "t": ev.t, "mass": ev.mass,
-            "peak_ee_position_deviation": float(pos_err[w].max()) if w.any() else None,
-            "peak_ee_orientation_deviation": float(rot_err[w].max()) if w.any() else None,
-            "window_s": EVENT_WINDOW_S,
-        })
-    out["events"] = ev_out
-    hold_out = []
-    for h in holds:
-        w = (t >= h.t0) & (t <= h.t1)
-        if not w.any():
-            continue
-        hold_out.append({
-            "target": h.index, "t0": h.t0, "t1": h.t1,
-            "ee_position_error_mean": float(pos_err[w].mean()),
-            "ee_position_error_max": float(pos_err[w].max()),
-            "ee_orientation_error_mean": float(rot_err[w].mean()),
-            "ee_orientation_error_max": float(rot_err[w].max()),
-            "ee_position_error_final": float(pos_err[w][-1]),
-            "ee_orientation_error_final": float(rot_err[w][-1]),
-        })
-    out["holds"] = hold_out
-    out["final_hold"] = hold_out[-1] if hold_out else None
-    out["saturation_time_s"] = {
-        "rotors": float(np.sum(np.asarray(cols["sat_rotor"]) > 0) * control_period),
-        "servos": float(np.sum(np.asarray(cols["sat_servo"]) > 0) * control_period),
-    }
-    if joint_limits is not None:
-        viol = 0.0
-        for name, (lo, hi) in zip(("theta1", "theta2"), joint_limits, strict=True):
-            x = np.asarray(cols[name], dtype=float)
-            viol = max(viol, float(np.max(np.maximum(lo - x, x - hi), initial=0.0)))
-        out["joint_limits"] = {"within": viol <= 1e-9, "max_violation_rad": viol}
-    if "phi_est" in cols:
-        out["estimation"] = estimation_errors(cols)
-    _timing(out, t, duration, wall_time)
-    return out
+    has_est = "phi_est" in cols
+    fig = _reduce(_series(cols, has_est), events, holds, joint_limits, has_est)
+    return figures_dict(fig, control_period=control_period, events=events, holds=holds,
+                        joint_limits=joint_limits is not None, estimation=has_est,
+                        status=status, message=message, wall_time=wall_time,
+                        duration=duration)
 
 
-def _timing(out: dict[str, Any], t: np.ndarray, duration: float | None,
+def _timing(out: dict[str, Any], sim_time: float, duration: float | None,
             wall_time: float) -> None:
-    sim_time = float(t[-1] - t[0]) if t.size else 0.0
     out["sim_time_s"] = sim_time
     if duration is not None:
         out["duration_s"] = duration
@@ -257,5 +277,5 @@ def summarize_rig(cols: Mapping[str, np.ndarray], *, rig: str,
     out["saturation_time_s"] = {
         "rotors": float(np.sum(np.asarray(cols["sat_rotor"]) > 0) * control_period)}
     out["estimation"] = estimation_errors(cols)
-    _timing(out, t, duration, wall_time)
+    _timing(out, float(t[-1] - t[0]) if t.size else 0.0, duration, wall_time)
     return out
