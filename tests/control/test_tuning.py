@@ -96,3 +96,24 @@ def test_envelope_refuses_bad_options(capsys):
     assert "--controller 'pid'" in capsys.readouterr().err
     assert main(["envelope", "--controller", "fmrlc", "--masses", "a,b"]) == 2
     assert "--masses" in capsys.readouterr().err
+
+
+def test_evaluate_in_one_batch_equals_simulate_one_by_one():
+    """tune / envelope fly each set as one compiled batch: every score equals judge() of
+    simulate() (the missions of a set, a diverging one among them)."""
+    from quadmanip.control.tuning import _fly_one, evaluate
+    from quadmanip.sim.missions import MissionKnobs, random_missions
+    from quadmanip.sweep.spec import apply_values
+
+    kn = MissionKnobs.make(targets=(1, 2), distance=(0.0, 3.0), altitude=(1.0, 3.0),
+                           hold=(3.5, 4.0), event_hold=(6.5, 7.0), event_delay=0.5,
+                           payloads=(0, 1))
+    scs = random_missions(4, seed=8, knobs=kn)
+    scs[2] = apply_values(scs[2], {"sim.max_tilt": 1e-4}, "mission 2")  # diverges
+    gains = start_gains("fbl")
+    seen = []
+    got = evaluate(scs, "fbl", gains, workers=2, progress=lambda d, n: seen.append((d, n)))
+    ref = [_fly_one((s, "fbl", gains)) for s in scs]
+    assert got == ref
+    assert got[2].status == "diverged" and got[0].status == "completed"
+    assert seen[-1] == (4, 4)

@@ -53,7 +53,7 @@ def tune_cmd(
                                            "it, held-out = the next ones; also the "
                                            "optimiser's seed")] = 0,
     trials: Annotated[int, typer.Option(help="optimiser trials (trial 0: the defaults)")] = 30,
-    workers: Annotated[int, typer.Option(help="worker processes")] = 2,
+    workers: Annotated[int, typer.Option(help="threads of the missions' batch")] = 2,
     estimator: Annotated[str, typer.Option(help="none (true state) or dcm (tune on "
                                                 "estimates)")] = "none",
     out: Annotated[Path, typer.Option(help="output folder")] = Path("runs/tune"),
@@ -140,7 +140,7 @@ def envelope_cmd(
     pitches: Annotated[str, typer.Option(help="end-effector pitches theta_ee [rad], "
                                               "comma-separated")] = "0.1,0.3,0.5,0.7,0.9,1.1,1.3",
     estimator: Annotated[str, typer.Option(help="none or dcm")] = "none",
-    workers: Annotated[int, typer.Option(help="worker processes")] = 2,
+    workers: Annotated[int, typer.Option(help="threads of the missions' batch")] = 2,
     out: Annotated[Path | None, typer.Option(help="output folder (default "
                                                   "runs/envelope-<controller>/)")] = None,
 ) -> None:

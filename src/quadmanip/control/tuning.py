@@ -20,7 +20,8 @@ start or the end, leaving out the 5 s after each pick or place); a mission is **
 when the end effector is more than 1 m (5 m on estimates) from the reference at any
 instant after the first target's arrival.
 
-Missions run in a process pool (at most ``workers`` processes, default 2).
+Each set of missions flies as one compiled batch (:func:`quadmanip.sim.iter_batch`,
+``workers`` threads, default 2), every run equal to ``simulate()`` of it.
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ import math
 import os
 import tempfile
 from collections.abc import Callable, Sequence
-from concurrent.futures import Executor, ProcessPoolExecutor
+from concurrent.futures import Executor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -48,6 +49,7 @@ __all__ = [
     "apply_factors",
     "evaluate",
     "judge",
+    "judge_log",
     "objective",
     "start_gains",
     "tune",
@@ -115,10 +117,17 @@ class MissionScore:
 
 def judge(result: Any) -> MissionScore:
     """The :class:`MissionScore` of a :class:`~quadmanip.sim.SimResult` (module docstring)."""
-    sc = result.scenario
-    t = result.t
-    pos = result["ee_pos_err"]
-    rot = result["ee_rot_err"]
+    return judge_log(result.scenario, result.log, result.status, result.message)
+
+
+def judge_log(sc: Any, log: np.ndarray, status: str, message: str = "") -> MissionScore:
+    """The :class:`MissionScore` of scenario ``sc`` flown to the stored ``log``
+    (LOG_COLUMNS rows) with ``status`` (:func:`judge` of a result; a batch run)."""
+    from ..sim.columns import COL
+
+    t = log[:, COL["t"]]
+    pos = log[:, COL["ee_pos_err"]]
+    rot = log[:, COL["ee_rot_err"]]
     lost_radius = 5.0 if sc.estimator == "dcm" else 1.0
     t_first = sc.target[0].t_arrive
     after = t >= t_first
@@ -137,20 +146,25 @@ def judge(result: Any) -> MissionScore:
         if w.any():
             worst_p = max(worst_p, float(np.max(pos[w])))
             worst_r = max(worst_r, float(np.max(rot[w])))
-    if result.status != "completed":
+    if status != "completed":
         worst_p, worst_r = math.inf, math.inf
-    return MissionScore(result.status, lost, worst_p, worst_r, result.message)
+    return MissionScore(status, lost, worst_p, worst_r, message)
 
 
-def _fly_one(args: tuple[Any, str, dict[str, Any] | None]) -> MissionScore:
-    from ..sim import Scenario, simulate
+def _scenario(scenario: Any, controller: str, gains: dict[str, Any] | None) -> Any:
+    from ..sim import Scenario
 
-    scenario, controller, gains = args
     data = scenario.model_dump()
     data["controller"] = controller
     if gains is not None:
         data["gains"] = gains
-    sc = Scenario.model_validate(data)
+    return Scenario.model_validate(data)
+
+
+def _fly_one(args: tuple[Any, str, dict[str, Any] | None]) -> MissionScore:
+    from ..sim import simulate
+
+    sc = _scenario(*args)
     try:
         return judge(simulate(sc))
     except InputError as err:  # a mission the gains cannot be built for
@@ -161,42 +175,37 @@ def evaluate(scenarios: Sequence[Any], controller: str, gains: dict[str, Any] | 
              *, workers: int = 2, pool: Executor | None = None,
              progress: Callable[[int, int], None] | None = None) -> list[MissionScore]:
     """Fly every scenario with ``controller`` and ``gains`` (``None``: each scenario's own
-    ``[gains]``) in ``pool``, or in a pool of at most ``workers`` processes (1: in this
-    process).  Order kept."""
+    ``[gains]``); order kept.
+
+    Without ``pool``: one compiled batch (:func:`quadmanip.sim.iter_batch`) over
+    ``workers`` threads, each run judged from its log as it lands (the scores equal
+    :func:`judge` of ``simulate()``: the batch's runs equal it bit for bit; a mission
+    whose controller cannot be built is scored from ``simulate``'s error, as before).
+    With ``pool`` (an executor of processes): one ``simulate()`` per mission in it.
+    """
     jobs = [(s, controller, gains) for s in scenarios]
+    if not jobs:
+        return []
+    if pool is None:
+        from ..sim.batch import iter_batch
+
+        got: list[MissionScore | None] = [None] * len(jobs)
+        done = 0
+        for r in iter_batch([_scenario(*j) for j in jobs], threads=max(1, workers),
+                            keep_log=True, errors="record"):
+            # the log is judged and dropped here: at most a few waves' logs alive
+            got[r.index] = (_fly_one(jobs[r.index]) if r.status == "error" else
+                            judge_log(r.scenario, r.log, r.status, r.message))
+            done += 1
+            if progress is not None:
+                progress(done, len(jobs))
+        return [g for g in got if g is not None]
     out: list[MissionScore] = []
-    if pool is None and workers <= 1:
-        for j in jobs:
-            out.append(_fly_one(j))
-            if progress is not None:
-                progress(len(out), len(jobs))
-        return out
-    own = pool is None
-    if own:
-        # the first mission here compiles (or loads) the kernels once; the forked workers
-        # inherit them instead of compiling each (30-60 s of CPU apiece after an edit)
-        out.append(_fly_one(jobs[0]))
+    for r in pool.map(_fly_one, jobs):
+        out.append(r)
         if progress is not None:
-            progress(1, len(jobs))
-        jobs = jobs[1:]
-    ex = pool if pool is not None else _pool(workers)
-    try:
-        for r in ex.map(_fly_one, jobs):
-            out.append(r)
-            if progress is not None:
-                progress(len(out), len(scenarios))
-    finally:
-        if own:
-            ex.shutdown()
+            progress(len(out), len(jobs))
     return out
-
-
-def _pool(workers: int) -> Executor:
-    import multiprocessing as mp
-
-    # fork: the workers inherit the compiled kernels of this process
-    ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
-    return ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
 
 
 def objective(scores: Sequence[MissionScore]) -> float:
@@ -272,13 +281,10 @@ def tune(controller: str, train: Sequence[Any], held_out: Sequence[Any], *, tria
     study.enqueue_trial({n: 1.0 for n in names})
     lo, hi = _FACTOR_RANGE
 
-    if workers > 1 and train:
-        _fly_one((train[0], controller, base))  # compile here once; the workers inherit it
-    pool: Executor | None = _pool(workers) if workers > 1 else None
-
     def run(scen: Sequence[Any], gains: dict[str, Any],
             prog: Callable[[int, int], None] | None = None) -> list[MissionScore]:
-        return evaluate(scen, controller, gains, workers=workers, pool=pool, progress=prog)
+        # one compiled batch per set over `workers` threads (evaluate)
+        return evaluate(scen, controller, gains, workers=workers, progress=prog)
 
     def trial_fn(trial: Any) -> float:
         f = {n: trial.suggest_float(n, lo, hi, log=True) for n in names}
@@ -287,18 +293,14 @@ def tune(controller: str, train: Sequence[Any], held_out: Sequence[Any], *, tria
     def prog(stage: str) -> Callable[[int, int], None]:
         return lambda d, n: progress(stage, d, n, math.nan) if progress else None
 
-    try:
-        for k in range(trials):
-            study.optimize(trial_fn, n_trials=1)
-            if progress is not None:
-                progress("train", k + 1, trials, study.best_value)
-        best_f = {n: float(study.best_params[n]) for n in names}
-        best = apply_factors(controller, base, best_f)
-        h0 = run(held_out, base, prog("held-out start"))
-        h1 = run(held_out, best, prog("held-out best"))
-    finally:
-        if pool is not None:
-            pool.shutdown()
+    for k in range(trials):
+        study.optimize(trial_fn, n_trials=1)
+        if progress is not None:
+            progress("train", k + 1, trials, study.best_value)
+    best_f = {n: float(study.best_params[n]) for n in names}
+    best = apply_factors(controller, base, best_f)
+    h0 = run(held_out, base, prog("held-out start"))
+    h1 = run(held_out, best, prog("held-out best"))
     return TuneResult(controller, best, best_f, float(study.trials[0].value),
                       float(study.best_value), objective(h0), objective(h1), h0, h1, trials)
 

@@ -3,13 +3,18 @@
 A vehicle is its :class:`~quadmanip.sim.engine.Engine`'s bundles (plant state, loop
 memory, controller memory, sensing state with its own noise draws, log), and
 :func:`quadmanip.sim._loop.run_chunk` reads nothing else, so a batch is one compiled
-``for v in prange(n): run_chunk(..bundles of v..)`` over a typed list of the
-engines' bundles (:func:`_batch_parallel`), each vehicle's whole run in one call.  The
-bundles are built by :class:`Engine` and each result is assembled by
+``for v in prange(n): run_chunk(..bundles of v..); post_run(..)`` over a typed list of
+the engines' bundles (:func:`_batch_parallel`), each vehicle's whole run and then its
+summary figures (:func:`quadmanip.sim._post.post_run`: the end-effector errors, the
+envelope's verdict, every ``summary.json`` figure, into a small flat array) in one
+call, on the vehicle's thread.  The bundles are built by :class:`Engine`, the figures
+by the pass ``simulate()`` runs after its loop, and each result is made by
 :meth:`Engine.result` and :meth:`SimResult.summary <quadmanip.sim.SimResult.summary>`
 -- the code :func:`~quadmanip.sim.simulate` runs -- so every run of a batch equals
 ``simulate()`` of its scenario bit for bit (``tests/sim/test_batch.py``: 50 random
-missions, every summary figure and the stored log).
+missions, every summary figure and the stored log).  Without ``keep_log`` no time
+series is assembled at all: Python turns each run's flat figures into its summary
+dictionary (~0.1 ms a run).
 
 Grouping.  The loop's kinds (plant, reference, controller) are compile-time literals
 and a typed list holds bundles of one numba type, so the scenarios are grouped by
@@ -20,21 +25,23 @@ samples, the GPS delay line) need no padding: an array's length is not part of i
 numba type.
 
 Waves and memory.  The summary is computed at the full control rate from the
-full-rate log block (``_log.FULL``, 41 float64 per sample: ~10 MB for a 60 s
-mission) whatever ``[sim] log_every`` stores, so a group is flown in *waves* of at
-most ``wave_bytes`` of logs (default 128 MiB, at least ``2 threads`` vehicles): only
-the engines of the wave being built, the one in flight and the one being assembled
-are alive, never 1000 vehicles' logs.  Each wave's results are reduced to their summary (and, when
-asked, the stored, ``log_every``-decimated log) before the engines are dropped.
+full-rate log block (``_log.FULL``, 41 float64 per sample: ~11 MB for a 60 s
+mission; the pass adds ~0.3 KB per sample of its own while it runs) whatever
+``[sim] log_every`` stores, so a group is flown in *waves* of at most ``wave_bytes``
+of logs (default 128 MiB, at least ``2 threads`` vehicles): only the engines of the
+wave being built, the one in flight and the one being reduced are alive, never 1000
+vehicles' logs.  Each wave's results are reduced to their summary (and, when asked,
+the stored, ``log_every``-decimated log) before the engines are dropped.
 
 Overlap.  The compiled call releases the GIL (``nogil=True``) and runs in a helper
 thread, so while wave ``w`` flies on the numba threads this thread builds wave
-``w + 1`` and ``threads`` helper threads assemble and summarise wave ``w - 1``
-(:meth:`Engine.result`, :meth:`SimResult.summary`: numpy on whole columns and the
-compiled ``ee_columns``, which release the GIL).  The post-run pass costs more than
-the loop (cProfile over three default missions: 5-9 us per sample on a loaded
-machine, half of it ``_log.assemble``, against the loop's 2.6 us quiet / ~5 us
-loaded), so it must run in parallel too for the batch to scale.
+``w + 1`` and helper threads turn wave ``w - 1``'s figures into summaries (and, with
+``keep_log``, assemble its logs).  Engines are built without numpy's huge-page advice
+(:func:`_small_pages`: on this project's machine it made each 11 MB log cost 40-58
+ms to allocate instead of 5).  Measured per vehicle-step, one core, quiet machine
+(``benchmarks/bench_sweep.py --phases``; ``docs/sweeps.md``): before, build 1.7 us,
+flight 1.8-2.0 us, assembly + envelope + numpy summary 2.7 us; now build ~0.2 us, the
+compiled call (flight and figures) ~2.1 us, summaries ~0.01 us.
 
 Threads.  ``threads`` numba threads (default :func:`numba.config.NUMBA_NUM_THREADS`,
 the cores); ``threads=1`` runs the same loop without a parallel region

@@ -83,7 +83,8 @@ class PayloadMap:
 def payload_map(controller: str, masses: Sequence[float] = DEFAULT_MASSES,
                 pitches: Sequence[float] = DEFAULT_PITCHES, *, estimator: str = "none",
                 gains: dict[str, Any] | None = None, workers: int = 2) -> PayloadMap:
-    """Fly every (mass, theta_ee) cell with ``controller``; at most ``workers`` processes."""
+    """Fly every (mass, theta_ee) cell with ``controller`` (one compiled batch over
+    ``workers`` threads: :func:`quadmanip.control.tuning.evaluate`)."""
     from ..control.tuning import evaluate
 
     m = np.asarray(masses, dtype=float)
