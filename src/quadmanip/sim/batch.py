@@ -3,13 +3,18 @@
 A vehicle is its :class:`~quadmanip.sim.engine.Engine`'s bundles (plant state, loop
 memory, controller memory, sensing state with its own noise draws, log), and
 :func:`quadmanip.sim._loop.run_chunk` reads nothing else, so a batch is one compiled
-``for v in prange(n): run_chunk(..bundles of v..)`` over a typed list of the
-engines' bundles (:func:`_batch_parallel`), each vehicle's whole run in one call.  The
-bundles are built by :class:`Engine` and each result is assembled by
+``for v in prange(n): run_chunk(..bundles of v..); post_run(..)`` over a typed list of
+the engines' bundles (:func:`_batch_parallel`), each vehicle's whole run and then its
+summary figures (:func:`quadmanip.sim._post.post_run`: the end-effector errors, the
+envelope's verdict, every ``summary.json`` figure, into a small flat array) in one
+call, on the vehicle's thread.  The bundles are built by :class:`Engine`, the figures
+by the pass ``simulate()`` runs after its loop, and each result is made by
 :meth:`Engine.result` and :meth:`SimResult.summary <quadmanip.sim.SimResult.summary>`
 -- the code :func:`~quadmanip.sim.simulate` runs -- so every run of a batch equals
 ``simulate()`` of its scenario bit for bit (``tests/sim/test_batch.py``: 50 random
-missions, every summary figure and the stored log).
+missions, every summary figure and the stored log).  Without ``keep_log`` no time
+series is assembled at all: Python turns each run's flat figures into its summary
+dictionary (~0.1 ms a run).
 
 Grouping.  The loop's kinds (plant, reference, controller) are compile-time literals
 and a typed list holds bundles of one numba type, so the scenarios are grouped by
@@ -20,21 +25,23 @@ samples, the GPS delay line) need no padding: an array's length is not part of i
 numba type.
 
 Waves and memory.  The summary is computed at the full control rate from the
-full-rate log block (``_log.FULL``, 41 float64 per sample: ~10 MB for a 60 s
-mission) whatever ``[sim] log_every`` stores, so a group is flown in *waves* of at
-most ``wave_bytes`` of logs (default 128 MiB, at least ``2 threads`` vehicles): only
-the engines of the wave being built, the one in flight and the one being assembled
-are alive, never 1000 vehicles' logs.  Each wave's results are reduced to their summary (and, when
-asked, the stored, ``log_every``-decimated log) before the engines are dropped.
+full-rate log block (``_log.FULL``, 41 float64 per sample: ~11 MB for a 60 s
+mission; the pass adds ~0.3 KB per sample of its own while it runs) whatever
+``[sim] log_every`` stores, so a group is flown in *waves* of at most ``wave_bytes``
+of logs (default 128 MiB, at least ``2 threads`` vehicles): only the engines of the
+wave being built, the one in flight and the one being reduced are alive, never 1000
+vehicles' logs.  Each wave's results are reduced to their summary (and, when asked,
+the stored, ``log_every``-decimated log) before the engines are dropped.
 
 Overlap.  The compiled call releases the GIL (``nogil=True``) and runs in a helper
 thread, so while wave ``w`` flies on the numba threads this thread builds wave
-``w + 1`` and ``threads`` helper threads assemble and summarise wave ``w - 1``
-(:meth:`Engine.result`, :meth:`SimResult.summary`: numpy on whole columns and the
-compiled ``ee_columns``, which release the GIL).  The post-run pass costs more than
-the loop (cProfile over three default missions: 5-9 us per sample on a loaded
-machine, half of it ``_log.assemble``, against the loop's 2.6 us quiet / ~5 us
-loaded), so it must run in parallel too for the batch to scale.
+``w + 1`` and helper threads turn wave ``w - 1``'s figures into summaries (and, with
+``keep_log``, assemble its logs).  Engines are built without numpy's huge-page advice
+(:func:`_small_pages`: on this project's machine it made each 11 MB log cost 40-58
+ms to allocate instead of 5).  Measured per vehicle-step, one core, quiet machine
+(``benchmarks/bench_sweep.py --phases``; ``docs/sweeps.md``): before, build 1.7 us,
+flight 1.8-2.0 us, assembly + envelope + numpy summary 2.7 us; now build ~0.2 us, the
+compiled call (flight and figures) ~2.1 us, summaries ~0.01 us.
 
 Threads.  ``threads`` numba threads (default :func:`numba.config.NUMBA_NUM_THREADS`,
 the cores); ``threads=1`` runs the same loop without a parallel region
@@ -56,6 +63,7 @@ import threading
 from collections import deque
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -69,7 +77,9 @@ from ..control import CompiledController
 from ..errors import InputError
 from . import _loop
 from ._log import F_SIZE, S_SIZE
+from ._post import post_run, samples_kept
 from .engine import Engine
+from .result import post_bundle
 from .scenario import Scenario
 
 __all__ = ["BatchRun", "iter_batch", "simulate_batch", "threading_layer"]
@@ -88,33 +98,59 @@ def _fly(pk, rk, ck, b, k1):
                            alloc, guard, mem, log)
 
 
+@njit(cache=True, inline="always")
+def _vehicle(pk, rk, ck, b, post, k1, v, status, k_end, var):
+    """Vehicle ``v``: its flight, then its figures (the summary's pass over the samples
+    it keeps, :func:`~quadmanip.sim._post.post_run`, what ``simulate()`` runs after it)."""
+    st, ke, vr = _fly(pk, rk, ck, b, k1)
+    status[v] = st
+    k_end[v] = ke
+    var[v] = vr
+    post_run(post, b[9], samples_kept(st, ke, k1))
+
+
 @njit(cache=True, parallel=True, nogil=True)
-def _batch_parallel(pk, rk, ck, bundles, k1, status, k_end, var):
+def _batch_parallel(pk, rk, ck, bundles, posts, k1, status, k_end, var):
     """Every vehicle of ``bundles`` (a typed list of Engine bundles) over its ``k1[v]``
-    samples, vehicles across the numba threads; ``status``, ``k_end``, ``var`` per
-    vehicle as :func:`~quadmanip.sim._loop.run_chunk` returns them."""
+    samples and its figures into ``posts[v]`` (post bundles), vehicles across the numba
+    threads; ``status``, ``k_end``, ``var`` per vehicle as
+    :func:`~quadmanip.sim._loop.run_chunk` returns them."""
     literally(pk)
     literally(rk)
     literally(ck)
     for j in prange(len(bundles)):
         v = np.int64(j)  # prange's index is unsigned; the typed list takes a signed one
-        st, ke, vr = _fly(pk, rk, ck, bundles[v], k1[v])
-        status[v] = st
-        k_end[v] = ke
-        var[v] = vr
+        _vehicle(pk, rk, ck, bundles[v], posts[v], k1[v], v, status, k_end, var)
 
 
 @njit(cache=True, nogil=True)
-def _batch_serial(pk, rk, ck, bundles, k1, status, k_end, var):
+def _batch_serial(pk, rk, ck, bundles, posts, k1, status, k_end, var):
     """:func:`_batch_parallel` on the calling thread (no parallel region)."""
     literally(pk)
     literally(rk)
     literally(ck)
     for v in range(len(bundles)):
-        st, ke, vr = _fly(pk, rk, ck, bundles[v], k1[v])
-        status[v] = st
-        k_end[v] = ke
-        var[v] = vr
+        _vehicle(pk, rk, ck, bundles[v], posts[v], k1[v], v, status, k_end, var)
+
+
+@contextmanager
+def _small_pages() -> Iterator[None]:
+    """numpy's ``madvise(MADV_HUGEPAGE)`` on large arrays off while an engine allocates
+    its logs (numpy's default on Linux).  Measured on this project's machine
+    (transparent huge pages in ``madvise`` mode, ``defrag = madvise``; ``AnonHugePages``
+    stays 0 kB: the kernel compacts and fails): ``np.full`` of a 60 s mission's 11 MB
+    full-rate log on fresh memory costs 40-58 ms with the advice, 5 ms without it --
+    1.7 of the 1.9 us per vehicle-step that building the engines cost.  Only a hint to
+    the kernel: the arrays are the same either way."""
+    setter = getattr(np._core.multiarray, "_set_madvise_hugepage", None)
+    if setter is None:  # a numpy without the switch: nothing to turn off
+        yield
+        return
+    before = setter(False)
+    try:
+        yield
+    finally:
+        setter(before)
 
 
 def threading_layer() -> str:
@@ -173,6 +209,8 @@ class _Wave:
     key: Any
     engines: list[tuple[int, Engine]]
     out: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+    keep_log: bool = False
+    posts: list[tuple[Any, ...]] = field(default_factory=list)
 
 
 def _fly_wave(wave: _Wave, threads: int) -> None:
@@ -180,28 +218,32 @@ def _fly_wave(wave: _Wave, threads: int) -> None:
     engs = [e for _, e in wave.engines]
     n = len(engs)
     bl = List([e.bundles() for e in engs])
+    wave.posts = [post_bundle(e, wave.keep_log) for e in engs]
+    pl = List(wave.posts)
     k1 = np.array([e.n_samples for e in engs], dtype=np.int64)
     status = np.zeros(n, dtype=np.int64)
     k_end = np.zeros(n, dtype=np.int64)
     var = np.zeros(n, dtype=np.int64)
     kinds = engs[0]._kinds
     if threads > 1 and n > 1:
-        fn = specialised(_batch_parallel, kinds, bl, k1, status, k_end, var)
+        fn = specialised(_batch_parallel, kinds, bl, pl, k1, status, k_end, var)
         with _LAUNCH:
             # both settings are per launching thread (numba docs)
             numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
             numba.set_parallel_chunksize(1)
-            fn(*kinds, bl, k1, status, k_end, var)
+            fn(*kinds, bl, pl, k1, status, k_end, var)
     else:
-        specialised(_batch_serial, kinds, bl, k1, status, k_end, var)(
-            *kinds, bl, k1, status, k_end, var)
+        specialised(_batch_serial, kinds, bl, pl, k1, status, k_end, var)(
+            *kinds, bl, pl, k1, status, k_end, var)
     wave.out = (status, k_end, var)
 
 
-def _finish(i: int, e: Engine, out: tuple[int, int, int], keep_log: bool) -> BatchRun:
-    """Engine ``e``'s result as :meth:`Engine.run` ends it (the one result assembly)."""
+def _finish(i: int, e: Engine, out: tuple[int, int, int], post: tuple[Any, ...],
+            keep_log: bool) -> BatchRun:
+    """Engine ``e``'s result as :meth:`Engine.run` ends it (the one result assembly),
+    its figures already made by the compiled call (``post``)."""
     e.finish(*out, e.n_samples)
-    res = e.result()
+    res = e.result(post, keep_log)
     summ = res.summary()
     steps = int(round(float(summ.get("sim_time_s", 0.0)) / e.scenario.sim.step))
     return BatchRun(i, e.scenario, res.status, res.message, summ,
@@ -237,7 +279,8 @@ def iter_batch(scenarios: Sequence[Scenario], *, threads: int | None = None,
 
     def build(i: int) -> Engine | BatchRun:
         try:
-            return Engine(scenarios[i], controller=ctrls[i])
+            with _small_pages():
+                return Engine(scenarios[i], controller=ctrls[i])
         except Exception as exc:  # noqa: BLE001 - recorded, or raised with the run named
             if errors == "raise":
                 if isinstance(exc, InputError):
@@ -266,7 +309,7 @@ def iter_batch(scenarios: Sequence[Scenario], *, threads: int | None = None,
                 yield e
                 continue
             key = (e._kinds, numba.typeof(e.bundles()))
-            w, size = open_.get(key, (_Wave(key, []), 0))
+            w, size = open_.get(key, (_Wave(key, [], keep_log=keep_log), 0))
             w.engines.append((i, e))
             size += _log_bytes(e.scenario)
             if size >= wave_bytes and len(w.engines) >= floor:
@@ -296,8 +339,9 @@ def iter_batch(scenarios: Sequence[Scenario], *, threads: int | None = None,
             yield posting.popleft()[1].result()
         for j, (i, e) in enumerate(wave.engines):
             out = (int(status[j]), int(k_end[j]), int(var[j]))
-            posting.append((w, post.submit(_finish, i, e, out, keep_log)))
+            posting.append((w, post.submit(_finish, i, e, out, wave.posts[j], keep_log)))
         wave.engines = []
+        wave.posts = []
 
     try:
         w = 0
