@@ -16,7 +16,7 @@ import numpy as np
 from numba import njit
 
 from ..allocation import rotor_wrench
-from ..kinematics._kernels import forward_kinematics_kernel, rot_zyx
+from ..kinematics._kernels import forward_kinematics_into, rot_zyx
 from ..params import SystemParams
 from ..params.layout import (
     P_TAU1_MAX,
@@ -46,7 +46,7 @@ from ..signals import (
 from ..state import IPHI, IPSI, ITH1, ITH2, ITHETA, IX, IY, IZ, NQ, NU, XV
 from ..trajectory import evaluate_piecewise
 
-__all__ = ["ActionLimits", "observation_layout", "observe"]
+__all__ = ["OBS_WORK", "ActionLimits", "observation_layout", "observe"]
 
 
 def observation_layout(n_ahead: int) -> Layout:
@@ -96,15 +96,32 @@ def _rotvec(E, out):
                 out[i] = -out[i]
 
 
+#: Scratch of :func:`observe` (float64 entries): R_IB, the two arm rotations and
+#: origins of the forward kinematics, T, T_d, E, the rotation vector, the reference and
+#: the desired configuration.  Passed in, so a step allocates nothing (the 17 small
+#: arrays it allocated were ~0.35 us of a ~0.8 us observation, measured).
+OBS_WORK = 9 + 9 + 9 + 3 + 3 + 16 + 16 + 9 + 3 + REF_SIZE + NQ
+
+
 @njit(cache=True)
-def observe(p, x, breaks, coeffs, t, horizons, off, out):
+def observe(p, x, breaks, coeffs, t, horizons, off, out, work):
     """Write the observation of state ``x`` at time ``t`` into ``out`` (float64).
 
     ``off`` the offsets of the layout's fields in declaration order, ``horizons`` the
-    look-ahead times [s]; the reference is the plan ``(breaks, coeffs)``.  Returns
-    ``(|ee_pos_err|, |ee_rot_err|)``.
+    look-ahead times [s]; the reference is the plan ``(breaks, coeffs)``; ``work``
+    (:data:`OBS_WORK`,) scratch.  Returns ``(|ee_pos_err|, |ee_rot_err|)``.
     """
-    R = np.empty((3, 3))
+    R = work[0:9].reshape((3, 3))
+    Rb1 = work[9:18].reshape((3, 3))
+    Rb2 = work[18:27].reshape((3, 3))
+    o1 = work[27:30]
+    o2 = work[30:33]
+    T = work[33:49].reshape((4, 4))
+    Td = work[49:65].reshape((4, 4))
+    E = work[65:74].reshape((3, 3))
+    rv = work[74:77]
+    ref = work[77:77 + REF_SIZE]
+    qd = work[77 + REF_SIZE:77 + REF_SIZE + NQ]
     rot_zyx(x[IPHI], x[ITHETA], x[IPSI], R)
     o_pos, o_att, o_vel, o_om, o_j, o_jr, o_ep, o_er, o_ra = (
         off[0], off[1], off[2], off[3], off[4], off[5], off[6], off[7], off[8])
@@ -118,32 +135,28 @@ def observe(p, x, breaks, coeffs, t, horizons, off, out):
     out[o_j + 1] = x[ITH2]
     out[o_jr] = x[XV + ITH1]
     out[o_jr + 1] = x[XV + ITH2]
-    ref = np.zeros(REF_SIZE)
+    ref[:] = 0.0
     evaluate_piecewise(breaks, coeffs, t, ref)
-    qd = np.zeros(NQ)
+    qd[:] = 0.0
     qd[IX] = ref[REF_POS + RV_X]
     qd[IY] = ref[REF_POS + RV_Y]
     qd[IZ] = ref[REF_POS + RV_Z]
     qd[IPSI] = ref[REF_POS + RV_PSI]
     qd[ITH1] = ref[REF_POS + RV_TH1]
     qd[ITH2] = ref[REF_POS + RV_TH2]
-    T = np.empty((4, 4))
-    Td = np.empty((4, 4))
-    forward_kinematics_kernel(p, x[:NQ], T)
-    forward_kinematics_kernel(p, qd, Td)
+    forward_kinematics_into(p, x[:NQ], T, R, Rb1, Rb2, o1, o2)
+    forward_kinematics_into(p, qd, Td, R, Rb1, Rb2, o1, o2)
     ep = 0.0
     for i in range(3):
         e = Td[i, 3] - T[i, 3]
         out[o_ep + i] = e
         ep += e * e
-    E = np.empty((3, 3))
     for i in range(3):
         for j in range(3):
             s = 0.0
             for k in range(3):
                 s += T[k, i] * Td[k, j]
             E[i, j] = s
-    rv = np.empty(3)
     _rotvec(E, rv)
     for i in range(3):
         out[o_er + i] = rv[i]

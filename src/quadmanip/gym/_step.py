@@ -44,7 +44,7 @@ R_POS, R_ORI, R_ACT, R_ALIVE, R_CRASH = range(5)
 
 
 @njit(cache=True)
-def env_step(pk, rk, ck, b, a, track, cfg, obs64, obs32, last32):
+def env_step(pk, rk, ck, b, a, track, cfg, obs64, obs32, last32, work):
     """One environment step of the engine with bundles ``b`` under action ``a``.
 
     Parameters
@@ -65,6 +65,8 @@ def env_step(pk, rk, ck, b, a, track, cfg, obs64, obs32, last32):
         zero_rest)``.
     obs64, obs32, last32 : (size,) arrays
         Scratch, the observation written, the last finite observation (updated).
+    work : (OBS_WORK,) float64
+        :func:`~quadmanip.gym._obs.observe`'s scratch.
 
     Returns
     -------
@@ -101,7 +103,7 @@ def env_step(pk, rk, ck, b, a, track, cfg, obs64, obs32, last32):
             k = k1
             track[T_K] = k1
     ep, er = observe(plant[0], plant[2], reference[0], reference[1], k * tc, horizons, off,
-                     obs64)
+                     obs64, work)
     finite = True
     for j in range(obs64.shape[0]):
         v = np.float32(obs64[j])
@@ -132,7 +134,7 @@ def _batch(pk, rk, ck, bundles, run, a, track, cfg, out):
     """:func:`env_step` of every environment ``i`` with ``run[i]`` (``prange``).
 
     ``a`` ``(n, m)``, ``track`` ``(n, TRACK.size)``, ``out = (obs64, obs32, last32,
-    reward, ep, er, terminated, truncated, lost)`` (rows per environment).  Rows not
+    reward, ep, er, terminated, truncated, lost, work)`` (rows per environment).  Rows not
     run get reward 0 and no flags; their observation and errors are left as they are
     (the caller resets those environments).
     """
@@ -146,7 +148,7 @@ def _batch(pk, rk, ck, bundles, run, a, track, cfg, out):
         i = np.int64(j)
         if run[i]:
             r, e1, e2, f = env_step(pk, rk, ck, bundles[i], a[i], track[i], cfg,
-                                    out[0][i], out[1][i], out[2][i])
+                                    out[0][i], out[1][i], out[2][i], out[9][i])
             out[3][i] = r
             out[4][i] = e1
             out[5][i] = e2

@@ -26,7 +26,7 @@ from ..sim.missions import MissionKnobs, random_mission
 from ..sim.scenario import Scenario
 from ..state import NU
 from ..sweep.spec import SweepError, _check_value, _Dist, _dist, apply_values
-from ._obs import ActionLimits, observation_layout, observe
+from ._obs import OBS_WORK, ActionLimits, observation_layout, observe
 from ._step import (
     F_LOST,
     F_TERM,
@@ -227,7 +227,7 @@ class QuadmanipEnv(gym.Env[np.ndarray, np.ndarray]):
         # the loop position, scratch and last finite observation: rows of a
         # QuadmanipVectorEnv's arrays when this env is one of its (``attach``)
         self.attach(np.zeros(TRACK.size, dtype=np.int64), np.zeros(self.layout.size),
-                    np.zeros(self.layout.size, dtype=np.float32))
+                    np.zeros(self.layout.size, dtype=np.float32), np.zeros(OBS_WORK))
         self._obs32 = np.zeros(self.layout.size, dtype=np.float32)
         self.weight_vector = np.array([w[k] for k in REWARD_TERMS])
         #: ``env_step``'s constants (``quadmanip.gym._step``; ``Tc`` set at reset).
@@ -268,7 +268,13 @@ class QuadmanipEnv(gym.Env[np.ndarray, np.ndarray]):
         if self._draws:
             sc = apply_values(sc, self._draws, "randomize")
         self.scenario = sc
-        eng = Engine(sc, controller=self._controller_for(sc))
+        ctrl = self._controller_for(sc)
+        eng = self.engine
+        if eng is None:
+            # the log only for the episode's summary (Engine's log=False: nothing kept)
+            eng = Engine(sc, controller=ctrl, log=self.info_summary)
+        else:  # the last episode's engine refilled: no new log buffers (Engine.renew)
+            eng.renew(sc, controller=ctrl)
         self.step_config = (eng.Tc,) + self.step_config[1:]
         n = eng.n_samples
         if self.time_limit is not None:
@@ -294,11 +300,13 @@ class QuadmanipEnv(gym.Env[np.ndarray, np.ndarray]):
         self._controller = ctrl
         return ctrl
 
-    def attach(self, track: np.ndarray, obs64: np.ndarray, last_obs: np.ndarray) -> None:
+    def attach(self, track: np.ndarray, obs64: np.ndarray, last_obs: np.ndarray,
+               work: np.ndarray) -> None:
         """Keep the loop position (``quadmanip.gym._step.TRACK``), the observation
-        scratch and the last finite observation in these arrays (rows of a vector
-        env's, so its compiled batch and this env's ``step`` share them)."""
-        self._track, self._obs64, self._last_obs = track, obs64, last_obs
+        scratch, the last finite observation and the observation kernel's scratch
+        (``OBS_WORK``) in these arrays (rows of a vector env's, so its compiled batch and
+        this env's ``step`` share them)."""
+        self._track, self._obs64, self._last_obs, self._work = track, obs64, last_obs, work
 
     def bundles(self) -> tuple[Any, ...]:
         """The engine's bundles in ``run_chunk``'s order."""
@@ -320,7 +328,7 @@ class QuadmanipEnv(gym.Env[np.ndarray, np.ndarray]):
         eng = self.engine
         assert eng is not None and eng.plan is not None
         ep, er = observe(eng._p_true, eng.x, eng.plan.breaks, eng.plan.coeffs, eng.t,
-                         self.horizons, self._off, self._obs64)
+                         self.horizons, self._off, self._obs64, self._work)
         obs = self._obs64.astype(np.float32)
         if not np.all(np.isfinite(obs)):
             return self._last_obs.copy(), math.inf, math.inf
@@ -368,7 +376,7 @@ class QuadmanipEnv(gym.Env[np.ndarray, np.ndarray]):
         if fn is None:
             fn = specialised(env_step, eng._kinds, self.bundles(), self._obs64[:6],
                              self._track, self.step_config, self._obs64, self._obs32,
-                             self._last_obs)
+                             self._last_obs, self._work)
             self._entries[key] = fn
         return fn
 
@@ -402,7 +410,7 @@ class QuadmanipEnv(gym.Env[np.ndarray, np.ndarray]):
         pk, rk, ck = eng._kinds
         reward, ep, er, flags = self._entry()(
             pk, rk, ck, self.bundles(), a, self._track, self.step_config, self._obs64,
-            self._obs32, self._last_obs)
+            self._obs32, self._last_obs, self._work)
         tr = self._track
         self.sync_engine()  # ~1 us; the vector env syncs only at episode ends
         terminated, truncated = bool(flags & F_TERM), bool(flags & F_TRUNC)

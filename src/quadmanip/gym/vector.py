@@ -34,6 +34,7 @@ from numba.typed import List
 from .._specialise import specialised
 from ..errors import InputError
 from ..signals import STATUS_OK, STATUS_TEXT
+from ._obs import OBS_WORK
 from ._step import T_K, T_STATUS, TRACK, batch_step, batch_step_serial
 from .env import LOST, QuadmanipEnv
 
@@ -96,8 +97,9 @@ class QuadmanipVectorEnv(VectorEnv):
         self._track = np.zeros((n, TRACK.size), dtype=np.int64)
         self._obs64 = np.zeros((n, size))
         self._last = np.zeros((n, size), dtype=np.float32)
+        self._work = np.zeros((n, OBS_WORK))
         for i, env in enumerate(envs):
-            env.attach(self._track[i], self._obs64[i], self._last[i])
+            env.attach(self._track[i], self._obs64[i], self._last[i], self._work[i])
         self._plain = np.zeros(n, dtype=np.bool_)  # no sensing bundle: batchable
         self._entry: Any = None
 
@@ -201,7 +203,7 @@ class QuadmanipVectorEnv(VectorEnv):
         run = ~reset
         obs, reward, term, trunc = self._arrays()  # written by the compiled call
         ep, er, lost = np.empty(n), np.empty(n), np.empty(n, dtype=np.bool_)
-        out = (self._obs64, obs, self._last, reward, ep, er, term, trunc, lost)
+        out = (self._obs64, obs, self._last, reward, ep, er, term, trunc, lost, self._work)
         kinds = eng0._kinds
         if self._entry is None:
             # the literal kinds' entry point, once (calling the dispatcher re-types the

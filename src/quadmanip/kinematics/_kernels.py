@@ -114,11 +114,17 @@ def forward_kinematics_kernel(p: np.ndarray, q: np.ndarray, T: np.ndarray) -> No
     Full body rotation (thesis-notes: not only phi = theta = 0):
     ``T^I_2 = [R_IB p_I; 0 1] A^B_0 A^0_1 A^1_2``.
     """
-    R_ib = np.empty((3, 3))
-    R_b1 = np.empty((3, 3))
-    R_b2 = np.empty((3, 3))
-    o1 = np.empty(3)
-    o2 = np.empty(3)
+    forward_kinematics_into(p, q, T, np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)),
+                            np.empty(3), np.empty(3))
+
+
+@njit(cache=True)
+def forward_kinematics_into(p: np.ndarray, q: np.ndarray, T: np.ndarray, R_ib: np.ndarray,
+                            R_b1: np.ndarray, R_b2: np.ndarray, o1: np.ndarray,
+                            o2: np.ndarray) -> None:
+    """:func:`forward_kinematics_kernel` with its scratch passed in (``R_ib``, ``R_b1``,
+    ``R_b2`` (3, 3), ``o1``, ``o2`` (3,)): a caller evaluating it every step allocates
+    nothing (five small arrays were ~0.1 us of each call, measured in the gym step)."""
     rot_zyx(q[3], q[4], q[5], R_ib)
     arm_frames(p, q[6], q[7], R_b1, o1, R_b2, o2)
     for i in range(3):

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numpy.lib.stride_tricks import as_strided
 
 from .._specialise import specialised
 from ..allocation import ROTOR_MODELS, OmegaMixer
@@ -136,6 +137,11 @@ class Engine:
         default: the scenario's ``controller`` with its ``gains``.
     external : bool
         Fly the ``"external"`` controller kind: :meth:`step` takes the command.
+    log : bool
+        Keep the log (default).  False: the loop's log rows all go into one row, so
+        :meth:`result`, :meth:`log_columns` and the lost stop of :meth:`advance` are
+        refused; what a run that reads only the state needs (the gym without episode
+        summaries).
 
     Attributes
     ----------
@@ -148,8 +154,37 @@ class Engine:
     """
 
     def __init__(self, scenario: Scenario | None = None, *,
-                 controller: CompiledController | None = None, external: bool = False) -> None:
+                 controller: CompiledController | None = None, external: bool = False,
+                 log: bool = True) -> None:
+        self._setup(scenario, controller, external, log, None)
+
+    def renew(self, scenario: Scenario | None = None, *,
+              controller: CompiledController | None = None) -> None:
+        """Start over on ``scenario``: the engine ``Engine(scenario, controller=...)``
+        with this one's ``external`` and ``log`` would be, reusing this one's log buffers
+        (and its cached entry point when the kinds are the same).
+
+        The reused rows are not cleared: every reader of the log (:meth:`result`,
+        :meth:`log_columns`, the envelope of :meth:`advance`) reads only the rows the
+        loop has written in this run, so the result equals a new engine's
+        (``tests/gym/test_renew.py``).  What it saves: a new engine allocates and
+        NaN-fills its log (~2.6 MB for a 9 s mission; page faults and the fill were
+        ~0.4 ms of a ~1.3 ms gym reset, measured).
+        """
+        entry, kinds, plain = self._entry, self._kinds, self._sense is None
+        self._setup(scenario, controller, self._external, self._log_on,
+                    (self._full_buf, self._stored_buf))
+        if self._kinds == kinds and (self._sense is None) == plain:
+            self._entry = entry  # the same bundle types: the same entry point
+
+    def _setup(self, scenario: Scenario | None, controller: CompiledController | None,
+               external: bool, log: bool,
+               buffers: tuple[np.ndarray, np.ndarray] | None) -> None:
+        """Build everything of :meth:`__init__`; ``buffers`` a previous run's log
+        buffers to reuse when they are large enough (:meth:`renew`)."""
         self._t_start = time.perf_counter()
+        self._external = external
+        self._log_on = log
         sc = scenario if scenario is not None else default_scenario()
         self.scenario = sc
         sim = sc.sim
@@ -214,13 +249,19 @@ class Engine:
                               / max(0.1, np.cos(x[IPHI]) * np.cos(x[ITHETA])))
         self.mem = mem
         est_on = estimator_kind(sc.estimator).uses_sensors
-        sensing = build_sensing(sc.sensors.suite(), sc.sensors.seed, sc.duration, sim.step,
-                                sc.nav_gains(), enabled=est_on, disabled=sc.sensors.disabled,
-                                preflight=sc.sensors.preflight, x0=x)
-        self.sensing = sensing if est_on else None
-        # a true-state run passes None: the loop's sensing branches are pruned at compile
-        self._sense = ((sensing.spec, sensing.state, sensing.noise, sensing.rec,
-                        sensing.nav_gains) if est_on else None)
+        # a true-state run passes None: the loop's sensing branches are pruned at compile;
+        # its sensing arrays are not built at all (build_sensing with enabled=False only
+        # made empty ones that were dropped: ~0.35 ms of a ~1.3 ms gym reset, measured)
+        self.sensing = None
+        self._sense = None
+        if est_on:
+            sensing = build_sensing(sc.sensors.suite(), sc.sensors.seed, sc.duration,
+                                    sim.step, sc.nav_gains(), enabled=True,
+                                    disabled=sc.sensors.disabled,
+                                    preflight=sc.sensors.preflight, x0=x)
+            self.sensing = sensing
+            self._sense = (sensing.spec, sensing.state, sensing.noise, sensing.rec,
+                           sensing.nav_gains)
         mixer = OmegaMixer(params)
         self._alloc = (ROTOR_MODELS[sim.rotor_model], mixer._Einv, mixer._G_pwm_inv,
                        mixer._A_pwm)
@@ -228,8 +269,24 @@ class Engine:
         self._guard = _guard_limits(sc)
         self._clock = (Tc, sim.substeps)
         self.every = int(getattr(sim, "log_every", 1))
-        self._full = np.full((self.n_samples, F_SIZE), np.nan)
-        self._stored = np.full((-(-self.n_samples // self.every), S_SIZE), np.nan)
+        n_st = -(-self.n_samples // self.every)
+        if not log:
+            # no log: every sample's row is written into the same one row (stride 0),
+            # so the loop runs unchanged and its log writes stay in the cache; nothing
+            # can be read back (result() refuses).  A gym episode without a summary
+            # needs no log (docs/gym.md: what it saves)
+            full_buf = np.full((1, F_SIZE), np.nan)
+            stored_buf = np.full((1, S_SIZE), np.nan)
+            self._full = as_strided(full_buf, (self.n_samples, F_SIZE), (0, 8))
+            self._stored = as_strided(stored_buf, (n_st, S_SIZE), (0, 8))
+        elif (buffers is not None and buffers[0].shape[0] >= self.n_samples
+              and buffers[1].shape[0] >= n_st and buffers[0].strides[0] != 0):
+            full_buf, stored_buf = buffers
+            self._full, self._stored = full_buf[:self.n_samples], stored_buf[:n_st]
+        else:
+            full_buf = self._full = np.full((self.n_samples, F_SIZE), np.nan)
+            stored_buf = self._stored = np.full((n_st, S_SIZE), np.nan)
+        self._full_buf, self._stored_buf = full_buf, stored_buf
         self._log = (self._full, self._stored, self.every)
         self.k = 0
         self._entry: Callable[..., tuple[int, int, int]] | None = None
@@ -272,6 +329,8 @@ class Engine:
             # never change, so the entry point is looked up once per engine
             run = self._entry = specialised(_loop.run_chunk, self._kinds, self.k, self.k,
                                             *bundles)
+        if stop_when_lost:
+            self._need_log("advance(stop_when_lost=True)")
         env = self._envelope if stop_when_lost else None
         while self.k < stop and self.status == STATUS_OK and not self.lost_stop:
             k0 = self.k
@@ -289,6 +348,10 @@ class Engine:
                 self._env_k = k1
                 self.lost_stop = env.first_exit(err, k_env) is not None
         return self.status
+
+    def _need_log(self, what: str) -> None:
+        if not self._log_on:
+            raise ValueError(f"{what}: this engine was built with log=False (no log kept)")
 
     def bundles(self) -> tuple[Any, ...]:
         """The vehicle's bundles in :func:`~quadmanip.sim._loop.run_chunk`'s order
@@ -327,6 +390,7 @@ class Engine:
         the post-run kernel over the rows asked for (~0.3 us per sample), so a viewer
         that asks for the new rows only pays for each sample once.
         """
+        self._need_log("log_columns()")
         done = self.k if self.status == STATUS_OK else self._k_end
         k1 = done if k1 is None else min(int(k1), done)
         k0 = max(0, min(int(k0), k1))
@@ -345,6 +409,7 @@ class Engine:
     def result(self) -> SimResult:
         """The :class:`SimResult` of the samples run so far (wall time: since the
         engine was built)."""
+        self._need_log("result()")
         sc = self.scenario
         if self.status == STATUS_OK:
             status, msg, n_keep = "completed", "", self.k

@@ -43,7 +43,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from ..errors import InputError
 from ..kinematics import Unreachable, solve_ik
-from ..kinematics._kernels import ee_pose_kernel
+from ..kinematics._kernels import forward_kinematics_into
 from ..params import NAMED_SETS, SystemParams, load_params
 from ..params.layout import params_array
 from ..state import IPSI, ITH1, ITH2, IX, IY, IZ, NQ
@@ -185,15 +185,20 @@ class MissionKnobs(BaseModel):
 @njit(cache=True)
 def _ee_path(p, q_from, dq, b, pts):
     """End-effector positions ``pts`` (len(b), 3) along ``q_from + b dq`` (the planned
-    joints and body position; compiled: the Python loop was ~3 ms of a gym reset)."""
+    joints and body position; compiled: the Python loop was ~3 ms of a gym reset).
+    The position only, with the kinematics' scratch allocated once: the pose kernel
+    per point (its Euler angles and seven small arrays) was ~120 us of the ~140 us of
+    ``move_time``, measured; the positions are the same floating-point operations."""
     q = np.zeros(NQ)
-    pose = np.empty(6)
+    T = np.empty((4, 4))
+    R_ib, R_b1, R_b2 = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
+    o1, o2 = np.empty(3), np.empty(3)
     for k in range(b.shape[0]):
         for i in _REF_Q:
             q[i] = q_from[i] + b[k] * dq[i]
-        ee_pose_kernel(p, q, pose)
+        forward_kinematics_into(p, q, T, R_ib, R_b1, R_b2, o1, o2)
         for j in range(3):
-            pts[k, j] = pose[j]
+            pts[k, j] = T[j, 3]
 
 
 def peak_speeds(params: SystemParams | np.ndarray, q_from: np.ndarray, q_to: np.ndarray,
