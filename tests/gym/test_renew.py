@@ -37,12 +37,17 @@ def test_renew_equals_new_engine():
     # longer than the buffers: new ones
     eng.renew(long_)
     assert eng._full_buf is not buf and eng.k == 0
-    _same(eng.run(), Engine(long_).run())
+    held = eng.run()
+    _same(held, Engine(long_).run())
+    plan = held.plan.coeffs.copy()
     # shorter: the longer run's buffers are reused, its rows past the end not cleared
     buf = eng._full_buf
     eng.renew(short)
     assert eng._full_buf is buf and eng.k == 0
     _same(eng.run(), Engine(short).run())
+    eng.renew(short)  # its plan arrays now the engine's private ones
+    eng.renew(long_)
+    np.testing.assert_array_equal(held.plan.coeffs, plan)  # a held result is untouched
 
 
 def test_log_off_flies_the_same():
@@ -79,3 +84,25 @@ def test_env_without_summary_same_episodes():
             ends += 1
             np.testing.assert_array_equal(*(e.reset()[0] for e in envs))
     assert ends >= 3
+
+
+def test_renew_keeps_the_bundles_arrays():
+    # same task, no randomisation: from the second renew on every array of the
+    # bundles is the previous one's (what spares the vector env's typed-list
+    # update), refilled with the new mission
+    env = gym.make("quadmanip/EEReach-v0", action="wrench", info_summary=False).unwrapped
+    env.reset(seed=0)
+    env.reset(seed=1)  # the first renew: private copies of the (frozen) plan arrays
+    eng = env.engine
+    before = eng.bundles()
+    env.step(np.zeros(6))
+    env.reset(seed=2)
+    assert env.engine is eng
+    after = eng.bundles()
+    for b0, b1 in zip(before, after, strict=True):
+        for a0, a1 in zip(b0 if isinstance(b0, tuple) else (b0,),
+                          b1 if isinstance(b1, tuple) else (b1,), strict=True):
+            assert a0 is a1 or not isinstance(a0, np.ndarray)
+    fresh = Engine(env.scenario, external=True, log=False).bundles()
+    np.testing.assert_array_equal(after[1][2], fresh[1][2])  # the new mission's start
+    np.testing.assert_array_equal(after[4][1], fresh[4][1])  # and its plan

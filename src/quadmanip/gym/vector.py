@@ -44,6 +44,16 @@ __all__ = ["PARALLEL_FROM", "QuadmanipVectorEnv", "make_vec"]
 PARALLEL_FROM = 256
 
 
+def _same(a: Any, b: Any) -> bool:
+    """Whether bundles ``a`` and ``b`` hold the same arrays (by identity) and scalars."""
+    if isinstance(a, tuple):
+        return (isinstance(b, tuple) and len(a) == len(b)
+                and all(_same(x, y) for x, y in zip(a, b, strict=True)))
+    if isinstance(a, np.ndarray) or a is None:
+        return a is b
+    return type(a) is type(b) and a == b
+
+
 class QuadmanipVectorEnv(VectorEnv):
     """``num_envs`` copies of one environment, stepped together (module docstring).
 
@@ -79,6 +89,7 @@ class QuadmanipVectorEnv(VectorEnv):
         # docstring: measured); below, the serial compilation of the same batch
         self.parallel = len(envs) >= PARALLEL_FROM if parallel is None else bool(parallel)
         self._list: Any = None
+        self._held: list[tuple[Any, ...]] = []
         if not envs:
             raise InputError("num_envs = 0: must be >= 1")
         self.envs = envs
@@ -101,6 +112,7 @@ class QuadmanipVectorEnv(VectorEnv):
         for i, env in enumerate(envs):
             env.attach(self._track[i], self._obs64[i], self._last[i], self._work[i])
         self._plain = np.zeros(n, dtype=np.bool_)  # no sensing bundle: batchable
+        self._ok = np.full(n, "ok", dtype=object)
         self._entry: Any = None
 
     def _reset_env(self, i: int, seed: int | None, obs: np.ndarray, infos: dict[str, Any]
@@ -112,9 +124,14 @@ class QuadmanipVectorEnv(VectorEnv):
         assert eng is not None
         self._plain[i] = eng._sense is None
         # an env flying the estimator keeps its stale entry (other bundle types): the
-        # batch is not used until it is back on the true state
+        # batch is not used until it is back on the true state.  A renewed engine
+        # (Engine.renew) mostly keeps its arrays: the typed list's entry (~50-90 us to
+        # replace, measured) is replaced only when one of them is new
         if self._list is not None and self._plain[i]:
-            self._list[i] = env.bundles()
+            b = env.bundles()
+            if not _same(b, self._held[i]):
+                self._list[i] = b
+                self._held[i] = b
         return self._add_info(infos, info, i)
 
     def _arrays(self) -> tuple[np.ndarray, ...]:
@@ -166,7 +183,8 @@ class QuadmanipVectorEnv(VectorEnv):
         a = self._check(actions)
         if self.batched and self._plain.all():
             if self._list is None:  # built once every env is on the true state
-                self._list = List([e.bundles() for e in self.envs])
+                self._held = [e.bundles() for e in self.envs]  # what the list holds
+                self._list = List(self._held)
                 # typed List's __setitem__ (an autoreset's new bundles) compiles at its
                 # first use in a process, uncached: ~0.4 s measured; paid here, on the
                 # first step, not at the first episode's end
@@ -213,7 +231,7 @@ class QuadmanipVectorEnv(VectorEnv):
                                       e0.step_config, out)
         self._entry(*kinds, self._list, run, a, self._track, e0.step_config, out)
         code = self._track[:, T_STATUS]
-        status_txt = np.full(n, "ok", dtype=object)
+        status_txt = self._ok.copy()  # (np.full of an object array: ~37 us at 1024 envs)
         for i in np.flatnonzero(run & (code != STATUS_OK)):  # rare: stopped engines
             st = int(code[i])
             status_txt[i] = STATUS_TEXT.get(st, str(st))

@@ -161,27 +161,84 @@ class Engine:
     def renew(self, scenario: Scenario | None = None, *,
               controller: CompiledController | None = None) -> None:
         """Start over on ``scenario``: the engine ``Engine(scenario, controller=...)``
-        with this one's ``external`` and ``log`` would be, reusing this one's log buffers
-        (and its cached entry point when the kinds are the same).
+        with this one's ``external`` and ``log`` would be, in this one's arrays where
+        they fit (and with its cached entry point when the kinds are the same).
 
-        The reused rows are not cleared: every reader of the log (:meth:`result`,
-        :meth:`log_columns`, the envelope of :meth:`advance`) reads only the rows the
-        loop has written in this run, so the result equals a new engine's
-        (``tests/gym/test_renew.py``).  What it saves: a new engine allocates and
-        NaN-fills its log (~2.6 MB for a 9 s mission; page faults and the fill were
-        ~0.4 ms of a ~1.3 ms gym reset, measured).
+        Reused: the log buffers when the new run fits (their rows are not cleared:
+        every reader of the log -- :meth:`result`, :meth:`log_columns`, the envelope of
+        :meth:`advance` -- reads only the rows the loop has written in this run, so the
+        result equals a new engine's, ``tests/gym/test_renew.py``) and, for a
+        true-state run, the arrays of the bundles the engine owns (state, loop memory,
+        guard limits, plant constants, events, reference: refilled in place when the
+        shape is the same) and those it shares (the parameter vector and the mixer's
+        matrices: kept when the values are equal, never written).  So :meth:`bundles`
+        holds the same arrays as before whenever the shapes and shared values are the
+        same, and a caller holding them (the gym's vector env: a typed list of every
+        env's bundles, whose update was ~50-90 us per reset) has nothing to update.
+        What it saves: a new engine allocates and NaN-fills its log (~2.6 MB for a
+        9 s mission; page faults and the fill were ~0.4 ms of a ~1.3 ms gym reset,
+        measured).  A scenario that fails validation leaves the engine unusable.
         """
-        entry, kinds, plain = self._entry, self._kinds, self._sense is None
+        entry, kinds, old = self._entry, self._kinds, self.bundles()
         self._setup(scenario, controller, self._external, self._log_on,
-                    (self._full_buf, self._stored_buf))
-        if self._kinds == kinds and (self._sense is None) == plain:
+                    (self._full_buf, self._stored_buf, self._full, self._stored))
+        if self._kinds == kinds and (self._sense is None) == (old[3] is None):
             self._entry = entry  # the same bundle types: the same entry point
+        if self._sense is None and old[3] is None:
+            self._keep_arrays(old)
+
+    def _keep_arrays(self, old: tuple[Any, ...]) -> None:
+        """:meth:`renew`'s reuse of the previous bundles' arrays ``old``."""
+        p, pc, x = self._plant
+        op, opc, ox = old[1]
+        private = self._private if hasattr(self, "_private") else []
+        self._private = []
+        self._plant = (self._reuse(op, p, False, private), self._reuse(opc, pc, True, private),
+                       self._reuse(ox, x, True, private))
+        self._p_true, _, self.x = self._plant
+        if len(old[2]) == len(self._events):
+            self._events = tuple(self._reuse(o, n, True, private)
+                                 for o, n in zip(old[2], self._events, strict=True))
+        if len(old[4]) == len(self._reference):
+            self._reference = tuple(self._reuse(o, n, True, private)
+                                    for o, n in zip(old[4], self._reference, strict=True))
+        model, *mix = self._alloc
+        self._alloc = (model, *(self._reuse(o, n, False, private)
+                                for o, n in zip(old[6][1:], mix, strict=True)))
+        self._guard = self._reuse(old[7], self._guard, True, private)
+        self.mem = self._reuse(old[8], self.mem, True, private)
+
+    def _reuse(self, old: Any, new: np.ndarray, write: bool, private: list[np.ndarray]
+               ) -> np.ndarray:
+        """``old`` in place of ``new`` when they have the same shape and dtype: refilled
+        with ``new`` (``write``: an array the engine owns) or kept when equal (an array
+        it may share, such as the cached parameter vector: never written); else ``new``.
+
+        A frozen ``new`` (the plan's arrays: the loop is compiled for read-only ones, and
+        a result of the last run may hold the last plan) is refilled into a frozen
+        private copy (``private``: the last renew's), made at the first renew."""
+        if not (isinstance(old, np.ndarray) and old.shape == new.shape
+                and old.dtype == new.dtype) or old is new:
+            return new
+        if not write:
+            return old if np.array_equal(old, new) else new
+        if old.flags.writeable:
+            old[...] = new
+            return old
+        if any(old is q for q in private):
+            old.flags.writeable = True
+            old[...] = new
+        else:
+            old = new.copy()
+        old.flags.writeable = False
+        self._private.append(old)
+        return old
 
     def _setup(self, scenario: Scenario | None, controller: CompiledController | None,
                external: bool, log: bool,
-               buffers: tuple[np.ndarray, np.ndarray] | None) -> None:
+               buffers: tuple[np.ndarray, ...] | None) -> None:
         """Build everything of :meth:`__init__`; ``buffers`` a previous run's log
-        buffers to reuse when they are large enough (:meth:`renew`)."""
+        buffers and log arrays, reused when large enough (:meth:`renew`)."""
         self._t_start = time.perf_counter()
         self._external = external
         self._log_on = log
@@ -274,15 +331,21 @@ class Engine:
             # no log: every sample's row is written into the same one row (stride 0),
             # so the loop runs unchanged and its log writes stay in the cache; nothing
             # can be read back (result() refuses).  A gym episode without a summary
-            # needs no log (docs/gym.md: what it saves)
-            full_buf = np.full((1, F_SIZE), np.nan)
-            stored_buf = np.full((1, S_SIZE), np.nan)
-            self._full = as_strided(full_buf, (self.n_samples, F_SIZE), (0, 8))
-            self._stored = as_strided(stored_buf, (n_st, S_SIZE), (0, 8))
+            # needs no log (docs/gym.md: what it saves).  A renewed engine keeps its
+            # rows when they are as many (the shape is only for bounds checks)
+            if (buffers is not None and buffers[2].strides[0] == 0
+                    and buffers[2].shape[0] >= self.n_samples and buffers[3].shape[0] >= n_st):
+                full_buf, stored_buf, self._full, self._stored = buffers
+            else:
+                full_buf = np.full((1, F_SIZE), np.nan)
+                stored_buf = np.full((1, S_SIZE), np.nan)
+                self._full = as_strided(full_buf, (self.n_samples, F_SIZE), (0, 8))
+                self._stored = as_strided(stored_buf, (n_st, S_SIZE), (0, 8))
         elif (buffers is not None and buffers[0].shape[0] >= self.n_samples
               and buffers[1].shape[0] >= n_st and buffers[0].strides[0] != 0):
-            full_buf, stored_buf = buffers
-            self._full, self._stored = full_buf[:self.n_samples], stored_buf[:n_st]
+            # a renewed engine's log: the whole buffers (the readers slice the rows run)
+            full_buf, stored_buf = buffers[:2]
+            self._full, self._stored = full_buf, stored_buf
         else:
             full_buf = self._full = np.full((self.n_samples, F_SIZE), np.nan)
             stored_buf = self._stored = np.full((n_st, S_SIZE), np.nan)
