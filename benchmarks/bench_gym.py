@@ -19,7 +19,12 @@ in ``info``: RotorPy's env returns none either; ``--info-summary`` puts it back)
 steps every env (untimed, both sides) first, so the timed window is past the start
 where random-action episodes rarely end yet.
 
+``--floors`` adds, per size, the CPU time of a bare RK4 step of the coupled dynamics and
+of the engine's control sample of the same vehicles (no observation, reward, reset or
+Python): what no environment step on this engine can go below.
+
     nice python benchmarks/bench_gym.py [--sizes 1 64 1024] [--steps 2000] [--burn 0]
+                                        [--floors]
 """
 
 from __future__ import annotations
@@ -30,8 +35,48 @@ import time
 from collections.abc import Callable
 
 import numpy as np
+from numba import literally, njit
+
+from quadmanip._specialise import specialised
+from quadmanip.dynamics import rk4_step as _rk4
+from quadmanip.signals import LM_OMEGA_BAR, LM_PAYLOAD, LM_U
+from quadmanip.sim._loop import run_chunk as _run_chunk
 
 DT_OURS, DT_RP = 1.8e-3, 1e-2
+
+
+# The floors below are compiled fresh in each run (no cache=True: numba's cache checks
+# only this file's timestamp, not the package kernels they inline; bench_mission.py).
+@njit
+def _rk4_floor(p, xs, us, mo, dt, out):
+    """One bare RK4 step of the coupled dynamics per row of ``xs``, ``us`` and ``mo``
+    (payload mass, rotor-speed sum)."""
+    acc = 0.0
+    for k in range(xs.shape[0]):
+        _rk4(p, xs[k], us[k], mo[k, 0], mo[k, 1], dt, out)
+        acc += out[0]
+    return acc
+
+
+@njit
+def _engine_floor(pk, rk, ck, bundles, cmds, k, x0, mem0):
+    """The engine's control sample of every vehicle of ``bundles`` under its row of
+    ``cmds`` (the external kind's command), a vehicle the guard stops put back at
+    ``x0``, ``mem0``: what an environment step cannot go below (no observation,
+    reward, reset or Python)."""
+    literally(pk)
+    literally(rk)
+    literally(ck)
+    for i in range(len(bundles)):
+        clock, plant, events, sense, reference, ctrl, alloc, guard, mem, log = bundles[i]
+        c = ctrl[0]
+        for j in range(cmds.shape[1]):
+            c[j] = cmds[i, j]
+        st, _, _ = _run_chunk(pk, rk, ck, k, k + 1, clock, plant, events, sense,
+                              reference, ctrl, alloc, guard, mem, log)
+        if st != 0:
+            plant[2][:] = x0
+            mem[:] = mem0
 
 
 def _timed(step: Callable[[np.ndarray], int], acts: np.ndarray, burn: int = 0
@@ -96,6 +141,56 @@ def _ours_vec(kind: str, n: int, steps: int, summary: bool, burn: int
     return out
 
 
+def _floors(n: int, steps: int) -> tuple[float, float]:
+    """(seconds per bare RK4 step, per engine sample of ``n`` vehicles stepped together)
+    in CPU time, on the states of a random-action flight."""
+    import gymnasium as gym
+    from numba.typed import List
+
+    import quadmanip.gym  # noqa: F401
+
+    env = gym.make("quadmanip/EEReach-v0", action="wrench", info_summary=False,
+                   disable_env_checker=True).unwrapped
+    rng = np.random.default_rng(1)
+    env.reset(seed=1)
+    offset, gain = env.action_map()
+    xs, us, mo = [], [], []
+    while len(xs) < 2000:  # in-flight states and inputs of random actions
+        _, _, term, trunc, _ = env.step(rng.uniform(-1, 1, 6))
+        eng = env.sync_engine()
+        xs.append(eng.x.copy())
+        us.append(eng.mem[LM_U:LM_U + 6].copy())
+        mo.append((eng.mem[LM_PAYLOAD], eng.mem[LM_OMEGA_BAR]))
+        if term or trunc:
+            env.reset()
+    xs_a, us_a, mo_a = np.array(xs), np.array(us), np.array(mo)
+    out = np.empty(xs_a.shape[1])
+    dt = env.engine.Tc
+    p = env.engine._p_true
+    _rk4_floor(p, xs_a[:2], us_a[:2], mo_a[:2], dt, out)
+    c = time.process_time()
+    for _ in range(5):
+        _rk4_floor(p, xs_a, us_a, mo_a, dt, out)
+    t_rk4 = (time.process_time() - c) / (5 * len(xs_a))
+    envs = [gym.make("quadmanip/EEReach-v0", action="wrench", info_summary=False,
+                     disable_env_checker=True).unwrapped for _ in range(n)]
+    for i, e in enumerate(envs):
+        e.reset(seed=i)
+    eng = envs[0].engine
+    x0, mem0 = eng.x.copy(), eng.mem.copy()
+    bundles = List([e.bundles() for e in envs])
+    cmds = offset + gain * rng.uniform(-1, 1, (steps, n, 6))
+    pk, rk, ck = eng._kinds
+    # the literal kinds' entry point (the dispatcher re-types literally() per call)
+    floor = specialised(_engine_floor, eng._kinds, bundles, cmds[0], 0, x0, mem0)
+    floor(pk, rk, ck, bundles, cmds[0], 0, x0, mem0)
+    c = time.process_time()
+    for k in range(1, steps):
+        floor(pk, rk, ck, bundles, cmds[k], k, x0, mem0)
+    t_eng = (time.process_time() - c) / ((steps - 1) * n)
+    return t_rk4, t_eng
+
+
 def _rotorpy(n: int, steps: int, mode: str, burn: int) -> tuple[float, float, int]:
     import torch
     from rotorpy.learning.quadrotor_environments import QuadrotorEnv
@@ -129,6 +224,9 @@ def main() -> None:
                     help="untimed steps of every env before the timed ones (both sides)")
     ap.add_argument("--info-summary", action="store_true",
                     help="our envs put the episode summary in info (default: not)")
+    ap.add_argument("--floors", action="store_true",
+                    help="also time the bare RK4 step and the engine's sample of the same "
+                         "vehicles (no observation, reward, reset or Python): the floor")
     args = ap.parse_args()
     summ, burn = args.info_summary, args.burn
     try:
@@ -164,6 +262,15 @@ def main() -> None:
             print(f"  {k:30s} {_fmt(r, n, steps)}   / rotorpy: {r[0] / best[0]:7.1f}x wall, "
                   f"{r[1] / best_cpu[1]:7.1f}x per cpu-s (sim-s ratio "
                   f"{r[0] * DT_OURS / (best[0] * DT_RP):6.2f}x)")
+        if args.floors:
+            t_rk4, t_eng = _floors(n, steps)
+            cores = os.cpu_count() or 1
+            print(f"  floors (CPU time): bare RK4 step {1e6 * t_rk4:.2f} us; engine sample "
+                  f"of {n} vehicles {1e6 * t_eng:.2f} us/vehicle = {1 / t_eng:9.0f} "
+                  f"env-steps per cpu-s ({1 / t_eng / best_cpu[1]:.1f}x rotorpy per cpu-s, "
+                  f"{cores / t_eng / best[0]:.1f}x its wall rate on {cores} ideal cores); "
+                  f"100x rotorpy = {100 * best[0]:.0f}/s wall = "
+                  f"{1e6 * cores / (100 * best[0]):.2f} us CPU per env-step on {cores} cores")
 
 
 if __name__ == "__main__":
