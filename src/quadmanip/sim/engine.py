@@ -19,6 +19,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numpy.lib.stride_tricks import as_strided
 
 from .._specialise import specialised
 from ..allocation import ROTOR_MODELS, OmegaMixer
@@ -136,6 +137,11 @@ class Engine:
         default: the scenario's ``controller`` with its ``gains``.
     external : bool
         Fly the ``"external"`` controller kind: :meth:`step` takes the command.
+    log : bool
+        Keep the log (default).  False: the loop's log rows all go into one row, so
+        :meth:`result`, :meth:`log_columns` and the lost stop of :meth:`advance` are
+        refused; what a run that reads only the state needs (the gym without episode
+        summaries).
 
     Attributes
     ----------
@@ -148,8 +154,94 @@ class Engine:
     """
 
     def __init__(self, scenario: Scenario | None = None, *,
-                 controller: CompiledController | None = None, external: bool = False) -> None:
+                 controller: CompiledController | None = None, external: bool = False,
+                 log: bool = True) -> None:
+        self._setup(scenario, controller, external, log, None)
+
+    def renew(self, scenario: Scenario | None = None, *,
+              controller: CompiledController | None = None) -> None:
+        """Start over on ``scenario``: the engine ``Engine(scenario, controller=...)``
+        with this one's ``external`` and ``log`` would be, in this one's arrays where
+        they fit (and with its cached entry point when the kinds are the same).
+
+        Reused: the log buffers when the new run fits (their rows are not cleared:
+        every reader of the log -- :meth:`result`, :meth:`log_columns`, the envelope of
+        :meth:`advance` -- reads only the rows the loop has written in this run, so the
+        result equals a new engine's, ``tests/gym/test_renew.py``) and, for a
+        true-state run, the arrays of the bundles the engine owns (state, loop memory,
+        guard limits, plant constants, events, reference: refilled in place when the
+        shape is the same) and those it shares (the parameter vector and the mixer's
+        matrices: kept when the values are equal, never written).  So :meth:`bundles`
+        holds the same arrays as before whenever the shapes and shared values are the
+        same, and a caller holding them (the gym's vector env: a typed list of every
+        env's bundles, whose update was ~50-90 us per reset) has nothing to update.
+        What it saves: a new engine allocates and NaN-fills its log (~2.6 MB for a
+        9 s mission; page faults and the fill were ~0.4 ms of a ~1.3 ms gym reset,
+        measured).  A scenario that fails validation leaves the engine unusable.
+        """
+        entry, kinds, old = self._entry, self._kinds, self.bundles()
+        self._setup(scenario, controller, self._external, self._log_on,
+                    (self._full_buf, self._stored_buf, self._full, self._stored))
+        if self._kinds == kinds and (self._sense is None) == (old[3] is None):
+            self._entry = entry  # the same bundle types: the same entry point
+        if self._sense is None and old[3] is None:
+            self._keep_arrays(old)
+
+    def _keep_arrays(self, old: tuple[Any, ...]) -> None:
+        """:meth:`renew`'s reuse of the previous bundles' arrays ``old``."""
+        p, pc, x = self._plant
+        op, opc, ox = old[1]
+        private = self._private if hasattr(self, "_private") else []
+        self._private = []
+        self._plant = (self._reuse(op, p, False, private), self._reuse(opc, pc, True, private),
+                       self._reuse(ox, x, True, private))
+        self._p_true, _, self.x = self._plant
+        if len(old[2]) == len(self._events):
+            self._events = tuple(self._reuse(o, n, True, private)
+                                 for o, n in zip(old[2], self._events, strict=True))
+        if len(old[4]) == len(self._reference):
+            self._reference = tuple(self._reuse(o, n, True, private)
+                                    for o, n in zip(old[4], self._reference, strict=True))
+        model, *mix = self._alloc
+        self._alloc = (model, *(self._reuse(o, n, False, private)
+                                for o, n in zip(old[6][1:], mix, strict=True)))
+        self._guard = self._reuse(old[7], self._guard, True, private)
+        self.mem = self._reuse(old[8], self.mem, True, private)
+
+    def _reuse(self, old: Any, new: np.ndarray, write: bool, private: list[np.ndarray]
+               ) -> np.ndarray:
+        """``old`` in place of ``new`` when they have the same shape and dtype: refilled
+        with ``new`` (``write``: an array the engine owns) or kept when equal (an array
+        it may share, such as the cached parameter vector: never written); else ``new``.
+
+        A frozen ``new`` (the plan's arrays: the loop is compiled for read-only ones, and
+        a result of the last run may hold the last plan) is refilled into a frozen
+        private copy (``private``: the last renew's), made at the first renew."""
+        if not (isinstance(old, np.ndarray) and old.shape == new.shape
+                and old.dtype == new.dtype) or old is new:
+            return new
+        if not write:
+            return old if np.array_equal(old, new) else new
+        if old.flags.writeable:
+            old[...] = new
+            return old
+        if any(old is q for q in private):
+            old.flags.writeable = True
+            old[...] = new
+        else:
+            old = new.copy()
+        old.flags.writeable = False
+        self._private.append(old)
+        return old
+
+    def _setup(self, scenario: Scenario | None, controller: CompiledController | None,
+               external: bool, log: bool,
+               buffers: tuple[np.ndarray, ...] | None) -> None:
+        """Build everything of :meth:`__init__`; ``buffers`` a previous run's log
+        buffers and log arrays, reused when large enough (:meth:`renew`)."""
         self._t_start = time.perf_counter()
+        self._external = external
+        self._log_on = log
         sc = scenario if scenario is not None else default_scenario()
         self.scenario = sc
         sim = sc.sim
@@ -214,13 +306,19 @@ class Engine:
                               / max(0.1, np.cos(x[IPHI]) * np.cos(x[ITHETA])))
         self.mem = mem
         est_on = estimator_kind(sc.estimator).uses_sensors
-        sensing = build_sensing(sc.sensors.suite(), sc.sensors.seed, sc.duration, sim.step,
-                                sc.nav_gains(), enabled=est_on, disabled=sc.sensors.disabled,
-                                preflight=sc.sensors.preflight, x0=x)
-        self.sensing = sensing if est_on else None
-        # a true-state run passes None: the loop's sensing branches are pruned at compile
-        self._sense = ((sensing.spec, sensing.state, sensing.noise, sensing.rec,
-                        sensing.nav_gains) if est_on else None)
+        # a true-state run passes None: the loop's sensing branches are pruned at compile;
+        # its sensing arrays are not built at all (build_sensing with enabled=False only
+        # made empty ones that were dropped: ~0.35 ms of a ~1.3 ms gym reset, measured)
+        self.sensing = None
+        self._sense = None
+        if est_on:
+            sensing = build_sensing(sc.sensors.suite(), sc.sensors.seed, sc.duration,
+                                    sim.step, sc.nav_gains(), enabled=True,
+                                    disabled=sc.sensors.disabled,
+                                    preflight=sc.sensors.preflight, x0=x)
+            self.sensing = sensing
+            self._sense = (sensing.spec, sensing.state, sensing.noise, sensing.rec,
+                           sensing.nav_gains)
         mixer = OmegaMixer(params)
         self._alloc = (ROTOR_MODELS[sim.rotor_model], mixer._Einv, mixer._G_pwm_inv,
                        mixer._A_pwm)
@@ -228,8 +326,30 @@ class Engine:
         self._guard = _guard_limits(sc)
         self._clock = (Tc, sim.substeps)
         self.every = int(getattr(sim, "log_every", 1))
-        self._full = np.full((self.n_samples, F_SIZE), np.nan)
-        self._stored = np.full((-(-self.n_samples // self.every), S_SIZE), np.nan)
+        n_st = -(-self.n_samples // self.every)
+        if not log:
+            # no log: every sample's row is written into the same one row (stride 0),
+            # so the loop runs unchanged and its log writes stay in the cache; nothing
+            # can be read back (result() refuses).  A gym episode without a summary
+            # needs no log (docs/gym.md: what it saves).  A renewed engine keeps its
+            # rows when they are as many (the shape is only for bounds checks)
+            if (buffers is not None and buffers[2].strides[0] == 0
+                    and buffers[2].shape[0] >= self.n_samples and buffers[3].shape[0] >= n_st):
+                full_buf, stored_buf, self._full, self._stored = buffers
+            else:
+                full_buf = np.full((1, F_SIZE), np.nan)
+                stored_buf = np.full((1, S_SIZE), np.nan)
+                self._full = as_strided(full_buf, (self.n_samples, F_SIZE), (0, 8))
+                self._stored = as_strided(stored_buf, (n_st, S_SIZE), (0, 8))
+        elif (buffers is not None and buffers[0].shape[0] >= self.n_samples
+              and buffers[1].shape[0] >= n_st and buffers[0].strides[0] != 0):
+            # a renewed engine's log: the whole buffers (the readers slice the rows run)
+            full_buf, stored_buf = buffers[:2]
+            self._full, self._stored = full_buf, stored_buf
+        else:
+            full_buf = self._full = np.full((self.n_samples, F_SIZE), np.nan)
+            stored_buf = self._stored = np.full((n_st, S_SIZE), np.nan)
+        self._full_buf, self._stored_buf = full_buf, stored_buf
         self._log = (self._full, self._stored, self.every)
         self.k = 0
         self._entry: Callable[..., tuple[int, int, int]] | None = None
@@ -272,6 +392,8 @@ class Engine:
             # never change, so the entry point is looked up once per engine
             run = self._entry = specialised(_loop.run_chunk, self._kinds, self.k, self.k,
                                             *bundles)
+        if stop_when_lost:
+            self._need_log("advance(stop_when_lost=True)")
         env = self._envelope if stop_when_lost else None
         while self.k < stop and self.status == STATUS_OK and not self.lost_stop:
             k0 = self.k
@@ -289,6 +411,10 @@ class Engine:
                 self._env_k = k1
                 self.lost_stop = env.first_exit(err, k_env) is not None
         return self.status
+
+    def _need_log(self, what: str) -> None:
+        if not self._log_on:
+            raise ValueError(f"{what}: this engine was built with log=False (no log kept)")
 
     def bundles(self) -> tuple[Any, ...]:
         """The vehicle's bundles in :func:`~quadmanip.sim._loop.run_chunk`'s order
@@ -327,6 +453,7 @@ class Engine:
         the post-run kernel over the rows asked for (~0.3 us per sample), so a viewer
         that asks for the new rows only pays for each sample once.
         """
+        self._need_log("log_columns()")
         done = self.k if self.status == STATUS_OK else self._k_end
         k1 = done if k1 is None else min(int(k1), done)
         k0 = max(0, min(int(k0), k1))
@@ -347,6 +474,7 @@ class Engine:
         engine was built).  A mission's status, figures and log come from the compiled
         pass after the loop (:func:`quadmanip.sim.result.mission_result`: ``post``, its
         bundle when a batch ran the pass already; ``keep_log=False``, no log rows)."""
+        self._need_log("result()")
         if self._has_arm and not self.scenario.is_rig:
             return mission_result(self, post, keep_log)
         sc = self.scenario
