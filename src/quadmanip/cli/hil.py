@@ -43,6 +43,23 @@ def _failsafe(exc) -> None:
     raise typer.Exit(EXIT_FAILSAFE)
 
 
+def _await_flight(fp, plant, limit: float) -> None:
+    """Wait for the flight process to end; tell it to stop once the plant is done
+    (diverged, lost, the scenario's end); kill it ``limit`` wall seconds on."""
+    import time
+
+    from ..flight.process import FlightProcessError
+
+    deadline = time.monotonic() + limit
+    while fp.poll() is None:
+        if plant.done:
+            fp.stop()
+        if time.monotonic() > deadline:
+            raise FlightProcessError(f"flight process still running {limit:.0f} s after its "
+                                     "start: killed")
+        time.sleep(0.02)
+
+
 def fly_cmd(
     scenario: Annotated[str, typer.Argument(help=_SC_HELP)] = "thesis_dcm",
     port_fc: Annotated[str, typer.Option(help="MultiWii board's MSP port")] = "",
@@ -57,10 +74,20 @@ def fly_cmd(
     sensor_timeout: Annotated[float, typer.Option(
         help="seconds of control periods in a row without an IMU reply before the "
              "failsafe")] = 0.2,
+    preflight: Annotated[float, typer.Option(
+        help="seconds of estimating at rest before the mission")] = 0.0,
+    report: Annotated[Path | None, typer.Option(
+        help="write the flight report (.npz: counts, late cycles, link decoders, "
+             "estimates, cycle timing) here, atomically")] = None,
+    sync: Annotated[bool, typer.Option(
+        hidden=True, help="hil's flight process: READY/START/STOP on stdin and stdout "
+                          "(quadmanip.flight.process)")] = False,
 ) -> None:
     """Run the flight loop at the control period against serial ports; a failsafe (sensor
     timeout, port lost) logs its cause and exits 4."""
+    from ..atomic import check_output
     from ..flight import FlightFailsafe, FlightPorts, FlightSoftware
+    from ..flight.process import SyncChannel
 
     for name, v in (("--port-fc", port_fc), ("--port-servo", port_servo),
                     ("--port-gps", port_gps)):
@@ -71,12 +98,27 @@ def fly_cmd(
     sc = _scenario(scenario, controller)
     dur = sc.duration if duration is None else scalar("--duration", duration, lo=0.0,
                                                        lo_open=True)
+    scalar("--preflight", preflight, lo=0.0, hi=600.0)
+    if report is not None:
+        report = check_output(report, kind="file", what="--report")
     fs = FlightSoftware(sc, FlightPorts(port_fc, port_servo, port_gps, telemetry, baud),
                         time_scale=time_scale, sensor_timeout=sensor_timeout)
+    chan = SyncChannel() if sync else None
+    start = stop = None
+    if chan is not None:
+        chan.ready()
+        start, stop = chan.wait_start(), chan.stop_requested
+    failsafe = None
     try:
-        rep = fs.run(dur)
+        rep = fs.run(dur, preflight, stop=stop, start=start)
     except FlightFailsafe as exc:
-        _failsafe(exc)
+        failsafe, rep = exc, exc.report  # type: ignore[attr-defined]
+    if report is not None:
+        rep.save(report)
+    if chan is not None:  # hil reports the flight (and its failsafe) itself
+        raise typer.Exit(0 if failsafe is None else EXIT_FAILSAFE)
+    if failsafe is not None:
+        _failsafe(failsafe)
     err.print(f"flew {rep.cycles} cycles, late {rep.late} ({100 * rep.late_fraction:.2f} %), "
               f"GPS fixes {rep.gps_fixes}", highlight=False)
 
@@ -101,23 +143,34 @@ def hil_cmd(
     preflight: Annotated[float | None, typer.Option(
         help="seconds of estimating at rest before the mission (default: the scenario's "
              "sensors.preflight)")] = None,
+    flight_process: Annotated[str, typer.Option(
+        help="where the flight software runs: 'process' (its own interpreter, `fly "
+             "--sync`: no GIL shared with the plant and the devices) or 'thread' (in "
+             "this process)")] = "process",
 ) -> None:
     """Hardware in the loop: the virtual devices on the simulator stepping in real time,
     and the flight software flying against them over the pseudo-terminals."""
+    import tempfile
     import threading
 
     import numpy as np
     from pydantic import ValidationError
 
     from ..atomic import atomic_folder, check_output
+    from ..errors import Interrupted
     from ..flight import FlightFailsafe, FlightPorts, FlightSoftware
+    from ..flight.process import FlightProcess, FlightProcessError, FlightRun
     from ..links.line import GPS_BAUD, LineSpec
     from ..links.rig import RigLines, VirtualRig
     from ..links.step import StepPlant
 
-    # four threads share the GIL here (flight loop, plant, three devices); a thread that
-    # wants it waits up to the switch interval (5 ms by default: longer than the 1.8 ms
-    # period, and the p95 of the flight's sensor reads under load was 5.2 ms)
+    if flight_process not in ("process", "thread"):
+        raise InputError(f"--flight-process {flight_process!r}: allowed values are "
+                         "process, thread")
+    # the plant's and the devices' threads share this process's GIL (and with
+    # --flight-process thread the flight loop too); a thread that wants it waits up to
+    # the switch interval (5 ms by default: longer than the 1.8 ms period, and the p95 of
+    # the flight's sensor reads under load was 5.2 ms)
     sys.setswitchinterval(min(sys.getswitchinterval(), 2e-4))
     sc = _scenario(scenario, controller)
     dur = sc.duration if duration is None else min(sc.duration, scalar(
@@ -135,31 +188,61 @@ def hil_cmd(
     lines = RigLines(fc=spec, servo=spec, gps=spec.model_copy(update={"baud": GPS_BAUD}))
     pre = sc.sensors.preflight if preflight is None else scalar("--preflight", preflight,
                                                                  lo=0.0, hi=600.0)
-    plant = StepPlant(sc, time_scale=time_scale, preflight=pre)
     scalar("--sensor-timeout", sensor_timeout, lo=0.0, lo_open=True)
-    fs = FlightSoftware(sc, FlightPorts("", "", ""), time_scale=time_scale,
-                        sensor_timeout=sensor_timeout)
+    plant = StepPlant(sc, time_scale=time_scale, preflight=pre)
+    fs = (FlightSoftware(sc, FlightPorts("", "", ""), time_scale=time_scale,
+                         sensor_timeout=sensor_timeout) if flight_process == "thread" else None)
+    run = FlightRun(scenario, controller, dur, pre, time_scale, sensor_timeout)
     failsafe = None
-    with VirtualRig(plant, rng=np.random.default_rng(seed), lines=lines,
-                    suite=sc.sensors.suite()) as rig:
-        p = rig.paths
-        fs.ports = FlightPorts(p["fc"], p["servo"], p["gps"])
+    timers: list[threading.Timer] = []
+
+    def start_plant() -> None:
+        """Start plant time, and the timers of the faults asked for (plant seconds)."""
         if gps_outage[1] > 0:
             gdev = rig.devices["gps"]
-            threading.Timer((pre + gps_outage[0]) / time_scale,
-                            lambda: gdev.outage(gps_outage[0] + gps_outage[1])).start()
+            timers.append(threading.Timer((pre + gps_outage[0]) / time_scale,
+                                          lambda: gdev.outage(gps_outage[0] + gps_outage[1])))
         if pull_port is not None:
-            dev = rig.devices[pull_port[0]]
-            threading.Timer((pre + pull_port[1]) / time_scale, dev.close).start()
+            timers.append(threading.Timer((pre + pull_port[1]) / time_scale,
+                                          rig.devices[pull_port[0]].close))
+        for tmr in timers:
+            tmr.daemon = True
+            tmr.start()
+        plant.start()
+
+    with VirtualRig(plant, rng=np.random.default_rng(seed), lines=lines,
+                    suite=sc.sensors.suite()) as rig, \
+            tempfile.TemporaryDirectory(prefix="quadmanip-hil-") as tmp:
+        p = rig.paths
+        ports = FlightPorts(p["fc"], p["servo"], p["gps"], baud=lines.fc.baud)
         for kind, path in p.items():
             sys.stdout.write(f"{kind} {path}\n")
         sys.stdout.flush()
-        plant.start()
         try:
-            rep = fs.run(dur, pre, stop=lambda: plant.done)
-        except FlightFailsafe as exc:
-            failsafe, rep = exc, exc.report  # type: ignore[attr-defined]
-        plant.close()
+            if fs is not None:
+                fs.ports = ports
+                start_plant()
+                try:
+                    rep = fs.run(dur, pre, stop=lambda: plant.done)
+                except FlightFailsafe as exc:
+                    failsafe, rep = exc, exc.report  # type: ignore[attr-defined]
+            else:
+                with FlightProcess(run, ports, Path(tmp) / "flight.npz") as fp:
+                    fp.wait_ready()
+                    start_plant()
+                    fp.start(plant.wall_start)
+                    _await_flight(fp, plant, (pre + dur) / time_scale + 60.0)
+                    rc, rep = fp.result()
+                if rc in (130, 143):
+                    raise Interrupted(rc - 128)
+                if rc == EXIT_FAILSAFE and rep.failsafe is not None:
+                    failsafe = FlightFailsafe(rep.failsafe, rep.t_end)
+                elif rc != 0:
+                    raise FlightProcessError(f"flight process exited {rc}")
+        finally:
+            for tmr in timers:
+                tmr.cancel()
+            plant.close()
         stats = rig.link_stats()
     res = plant.result()
     links = {}
@@ -183,6 +266,7 @@ def hil_cmd(
         s["links"] = links
         s["late_cycles"] = late
         s["failsafe"] = None if failsafe is None else failsafe.cause
+        s["flight_process"] = flight_process
         sj.write_text(json.dumps(s, indent=2))
         np.savetxt(staging / "flight_estimates.csv", xh, delimiter=",",
                    header="t," + ",".join(f"xhat{i}" for i in range(16)), comments="")

@@ -37,6 +37,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 
@@ -91,6 +92,38 @@ class FlightReport:
     @property
     def late_fraction(self) -> float:
         return self.late / self.cycles if self.cycles else 0.0
+
+    #: the scalar fields :meth:`save` writes as JSON (the arrays go beside them)
+    _SCALARS: ClassVar[tuple[str, ...]] = (
+        "cycles", "late", "failsafe", "t_end", "imu_timeouts", "gps_fixes",
+        "telemetry_frames", "not_ready", "stopped", "decoders")
+
+    def save(self, path) -> None:
+        """Write the report to ``path`` (``.npz``: the scalars as JSON, :attr:`x_hat` and
+        :attr:`timing` as arrays) atomically: a flight process hands it to ``hil`` so."""
+        import json
+
+        from ..atomic import atomic_file
+
+        meta = json.dumps({k: getattr(self, k) for k in self._SCALARS})
+        xh = (np.array(self.x_hat, dtype=np.float64) if self.x_hat
+              else np.zeros((0, 17)))
+        tm = np.array(self.timing, dtype=np.float64).reshape(-1, 3)
+        with atomic_file(path, "wb", what="--report") as fh:
+            np.savez(fh, meta=np.array(meta), x_hat=xh, timing=tm)
+
+    @classmethod
+    def load(cls, path) -> FlightReport:
+        """The report :meth:`save` wrote."""
+        import json
+
+        with np.load(path, allow_pickle=False) as z:
+            meta = json.loads(str(z["meta"]))
+            xh, tm = z["x_hat"], z["timing"]
+        rep = cls(**meta)
+        rep.x_hat = list(xh)
+        rep.timing = [tuple(r) for r in tm.tolist()]
+        return rep
 
     def timing_summary(self) -> dict[str, dict[str, float]]:
         """Median, 95th percentile and worst [ms] of each :attr:`timing` column."""
@@ -297,12 +330,15 @@ class FlightSoftware:
         allocate(self._p, *self._alloc, np.array([10.0, 0, 0, 0]), np.zeros(4), np.zeros(4))
 
     def run(self, duration: float, preflight: float = 0.0,
-            stop: Callable[[], bool] | None = None) -> FlightReport:
+            stop: Callable[[], bool] | None = None, start: float | None = None
+            ) -> FlightReport:
         """Fly ``duration`` plant seconds after ``preflight`` seconds of estimating only
         (motors and servos not commanded; the mission clock starts at 0 after it); raises
         :class:`FlightFailsafe` on a failsafe (the report so far is its ``report``).
         ``stop()``, checked every cycle, ends the flight early (``hil``: the plant is done,
-        e.g. diverged; :attr:`FlightReport.stopped` is then True)."""
+        e.g. diverged; :attr:`FlightReport.stopped` is then True).  ``start`` is the
+        :func:`time.monotonic` instant of the first period (default: now); the clock is
+        the system's, so a flight process can share a plant's start."""
         import serial
 
         from ..allocation._kernels import allocate
@@ -376,7 +412,7 @@ class FlightSoftware:
         # competing for the two cores and the GIL with the plant and the devices
         period = Tc / scale
         fc.timeout = 0.2 * period  # the deadline below is checked at least this often
-        wall0 = time.monotonic()
+        wall0 = time.monotonic() if start is None else float(start)
         held = {"imu": RawImu(np.array([0.0, 0.0, 9.81]), np.zeros(3), np.full(3, np.nan)),
                 "wall": wall0, "baro": math.nan}  # the last plausible readings
         cyc: dict = {"imu": None, "alt": False}  # this cycle's fresh readings

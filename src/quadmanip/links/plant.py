@@ -84,6 +84,12 @@ class _ClockedPlant:
     def now(self) -> float:
         return self._t_start + (self._clock() - self._t0) * self._scale
 
+    @property
+    def wall_start(self) -> float:
+        """The clock's reading at which plant time was ``t_start`` (with the default
+        :func:`time.monotonic`, an instant another process can share)."""
+        return self._t0
+
     def command_motors(self, t: float, pwm_us: np.ndarray) -> None:
         p = np.array(pwm_us, dtype=np.float64)
         with self._lock:
