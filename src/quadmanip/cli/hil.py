@@ -43,6 +43,15 @@ def _failsafe(exc) -> None:
     raise typer.Exit(EXIT_FAILSAFE)
 
 
+def _cpu_s() -> tuple[float, float]:
+    """CPU seconds (user + system) of this process and of its reaped children."""
+    import resource
+
+    me, ch = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(
+        resource.RUSAGE_CHILDREN)
+    return me.ru_utime + me.ru_stime, ch.ru_utime + ch.ru_stime
+
+
 def _await_flight(fp, plant, limit: float) -> None:
     """Wait for the flight process to end; tell it to stop once the plant is done
     (diverged, lost, the scenario's end); kill it ``limit`` wall seconds on."""
@@ -195,6 +204,7 @@ def hil_cmd(
     run = FlightRun(scenario, controller, dur, pre, time_scale, sensor_timeout)
     failsafe = None
     timers: list[threading.Timer] = []
+    cpu0: list[tuple[float, float]] = []
 
     def start_plant() -> None:
         """Start plant time, and the timers of the faults asked for (plant seconds)."""
@@ -208,6 +218,7 @@ def hil_cmd(
         for tmr in timers:
             tmr.daemon = True
             tmr.start()
+        cpu0.append(_cpu_s())
         plant.start()
 
     with VirtualRig(plant, rng=np.random.default_rng(seed), lines=lines,
@@ -243,7 +254,10 @@ def hil_cmd(
             for tmr in timers:
                 tmr.cancel()
             plant.close()
+        cpu1 = _cpu_s()
         stats = rig.link_stats()
+        overflow = {k: d.overflow_bytes for k, d in rig.devices.items()}
+        failed = {k: f"{type(e).__name__}: {e}" for k, e in rig.failed().items()}
     res = plant.result()
     links = {}
     for kind, st in stats.items():
@@ -251,12 +265,20 @@ def hil_cmd(
         links[kind] = {"bytes_to_device": st["rx"]["bytes"], "bytes_from_device": st["tx"]["bytes"],
                        "frames": dec.get("frames", 0), "dropped": dec.get("dropped_bytes", 0),
                        "checksum_errors": dec.get("checksum_errors", 0),
-                       "corrupted_bytes": st["rx"]["corrupted_bytes"] + st["tx"]["corrupted_bytes"]}
+                       "corrupted_bytes": st["rx"]["corrupted_bytes"] + st["tx"]["corrupted_bytes"],
+                       "unread_bytes": overflow[kind]}  # replies the pty could not take
+        if kind in failed:  # the device's serving thread stopped on an error
+            links[kind]["device_error"] = failed[kind]
         if kind in rep.decoders:  # what the flight software's decoder made of the replies
             links[kind]["flight_decoder"] = rep.decoders[kind]
     late = {"count": rep.late, "fraction": rep.late_fraction, "cycles": rep.cycles,
             "plant_steps_late": plant.late_steps, "plant_steps": plant.steps,
-            "cycle_timing": rep.timing_summary()}
+            "cycle_timing": rep.timing_summary(),
+            # CPU seconds (user + system) from the plant's start to the flight's end: this
+            # process (plant + devices; + the flight with --flight-process thread), and the
+            # flight process (its whole life, the loading included)
+            "cpu_s": {"hil": cpu1[0] - cpu0[0][0] if cpu0 else 0.0,
+                      "flight_process": cpu1[1] - cpu0[0][1] if cpu0 else 0.0}}
     xh = np.array(rep.x_hat) if rep.x_hat else np.zeros((0, 17))
     with atomic_folder(out_dir, what="--out",
                        record=res.provenance(command="hil")) as staging:
@@ -270,6 +292,10 @@ def hil_cmd(
         sj.write_text(json.dumps(s, indent=2))
         np.savetxt(staging / "flight_estimates.csv", xh, delimiter=",",
                    header="t," + ",".join(f"xhat{i}" for i in range(16)), comments="")
+        # per cycle [s]: what late_cycles.cycle_timing summarises, for finding late cycles
+        np.savetxt(staging / "flight_timing.csv",
+                   np.array(rep.timing, dtype=np.float64).reshape(-1, 3), delimiter=",",
+                   header="read_s,compute_s,start_delay_s", comments="", fmt="%.7f")
     err.print(f"hil: {rep.cycles} cycles, late {rep.late} ({100 * rep.late_fraction:.2f} %); "
               f"plant {res.status}; wrote {out_dir}", highlight=False)
     for kind, d in links.items():

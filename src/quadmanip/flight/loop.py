@@ -34,6 +34,8 @@ RMC (or VTG); an outage (no fix) is not a failsafe: the estimator coasts.
 from __future__ import annotations
 
 import math
+import os
+import select
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -256,6 +258,43 @@ class Landing:
         return self._still >= self.still_time
 
 
+def _read_now(fd: int) -> bytes:
+    """What the port ``fd`` has now (b"" if nothing): :func:`_read_ready` if ``select``
+    says it is readable.  (A raw tty, VMIN = VTIME = 0, reads 0 bytes both when it has
+    nothing and when its other side is gone: only after select said readable does 0
+    bytes mean gone.)"""
+    if not select.select([fd], [], [], 0.0)[0]:
+        return b""
+    return _read_ready(fd)
+
+
+def _read_ready(fd: int) -> bytes:
+    """Read the port ``fd`` that select said is readable; a port gone (0 bytes, or EIO
+    from a pty whose other side closed) raises OSError."""
+    try:
+        data = os.read(fd, 4096)
+    except BlockingIOError:
+        return b""
+    if not data:
+        raise OSError("port closed (readable, 0 bytes)")
+    return data
+
+
+def _write_all(fd: int, data: bytes, timeout: float) -> None:
+    """Write ``data`` to the non-blocking port ``fd``, waiting at most ``timeout`` [s] for
+    room (a full buffer: nobody reading); what does not fit then is dropped, as a UART
+    would overrun."""
+    view = memoryview(data)
+    end = time.monotonic() + timeout
+    while view:
+        try:
+            view = view[os.write(fd, view):]
+        except BlockingIOError:
+            left = end - time.monotonic()
+            if left <= 0 or not select.select([], [fd], [], left)[1]:
+                return
+
+
 class FlightSoftware:
     """The flight loop of ``scenario`` (its controller, gains, plan, estimator gains).
 
@@ -365,9 +404,11 @@ class FlightSoftware:
         )
         from ..signals import C_SIZE, C_U, M_SIZE, M_V, REF_POS, REF_SIZE, RV_TH1, RV_TH2
         from ..state import ITH1, ITH2, NX, UT, UTAU3
+        from .realtime import request_short_slice
 
         rep = FlightReport()
         Tc, scale = self.Tc, self.scale
+        request_short_slice()  # the loop's thread: woken each period, runs ~0.2 ms
         units, origin = MultiWiiUnits(), GeoOrigin()
         offset = ServoModel.zero_offsets(self.params)
         ns = new_nav_state()
@@ -408,10 +449,15 @@ class FlightSoftware:
         gate = SensorGate(self.suite)
         imu_req = RawImu.request().encode()
         alt_req = Altitude.request().encode()
-        # reads block in the port's select (pyserial) for at most a period: no busy poll
-        # competing for the two cores and the GIL with the plant and the devices
+        # the ports are read and written on their descriptors (pyserial opens them
+        # non-blocking): one select and one read per wake-up, one write per message.
+        # Through pyserial's read/in_waiting a cycle made ~5 selects and ~5 ioctls
+        # (profiled: 0.5 ms of CPU a cycle with the profiler on); reads block in select
+        # until the reply or the deadline: no busy poll
         period = Tc / scale
-        fc.timeout = 0.2 * period  # the deadline below is checked at least this often
+        fc_fd = fc.fileno()
+        gp_fd: int | None = gp.fileno()
+        sv_fd: int | None = sv.fileno()
         wall0 = time.monotonic() if start is None else float(start)
         held = {"imu": RawImu(np.array([0.0, 0.0, 9.81]), np.zeros(3), np.full(3, np.nan)),
                 "wall": wall0, "baro": math.nan}  # the last plausible readings
@@ -459,9 +505,8 @@ class FlightSoftware:
                     want_baro = t >= next_baro
                     # replies that came after the last cycle's deadline are a period old:
                     # taken as the held readings, so they do not pass for this cycle's
-                    if fc.in_waiting:
-                        take(fc.read(fc.in_waiting), False)
-                    fc.write(imu_req + (alt_req if want_baro else b""))
+                    take(_read_now(fc_fd), False)
+                    _write_all(fc_fd, imu_req + (alt_req if want_baro else b""), period)
                     cyc["imu"], cyc["alt"] = None, not want_baro
                     # a reply lost to a line error is waited for until 0.7 of the period
                     # (a reply takes 0.5 ms at 1 Mbaud), then the cycle holds the last
@@ -470,9 +515,11 @@ class FlightSoftware:
                     # fatal
                     deadline = start + 0.7 * period
                     while cyc["imu"] is None or not cyc["alt"]:
-                        take(fc.read(fc.in_waiting or 1), True)
-                        if time.monotonic() > deadline:
+                        left = deadline - time.monotonic()
+                        if left <= 0:
                             break  # a lost barometer reply is not fatal
+                        if select.select([fc_fd], [], [], left)[0]:
+                            take(_read_ready(fc_fd), True)
                     imu = cyc["imu"]
                     got_alt = cyc["alt"] and want_baro
                     if imu is None:
@@ -492,13 +539,13 @@ class FlightSoftware:
                     raise fail(f"port lost: board (MSP): {type(exc).__name__}: {exc}") from None
                 new_gps = False
                 fixes = []
-                if gp is not None:
+                if gp_fd is not None:
                     try:
-                        if gp.in_waiting:
-                            fixes = [assembler.feed(m, t)
-                                     for m in nmea_dec.feed(gp.read(gp.in_waiting))]
+                        data = _read_now(gp_fd)
+                        if data:
+                            fixes = [assembler.feed(m, t) for m in nmea_dec.feed(data)]
                     except (OSError, serial.SerialException) as exc:
-                        gp = None
+                        gp_fd = None
                         land.begin(f"port lost: GPS: {type(exc).__name__}: {exc}", t, x_hat,
                                    ref)
                 fixes.append(assembler.poll(t))
@@ -540,17 +587,18 @@ class FlightSoftware:
                              produced)
                     pw = np.clip(np.round(angle_to_pulse(th_d - offset)), 500, 2500).astype(int)
                     try:
-                        fc.write(SetMotor(tuple(int(round(p)) for p in pwm) + (1000,) * 4)
-                                 .frame().encode())
+                        _write_all(fc_fd, SetMotor(tuple(int(round(p)) for p in pwm)
+                                                   + (1000,) * 4).frame().encode(), period)
                     except (OSError, serial.SerialException) as exc:
                         raise fail(f"port lost: board (MSP): {type(exc).__name__}: "
                                    f"{exc}") from None
-                    if sv is not None:
+                    if sv_fd is not None:
                         try:
-                            sv.write(GroupMove((ServoTarget(0, int(pw[0])),
-                                                ServoTarget(1, int(pw[1])))).encode())
+                            _write_all(sv_fd, GroupMove((ServoTarget(0, int(pw[0])),
+                                                         ServoTarget(1, int(pw[1])))).encode(),
+                                       period)
                         except (OSError, serial.SerialException) as exc:
-                            sv = None  # the SSC-32 holds its last pulses
+                            sv_fd = None  # the SSC-32 holds its last pulses
                             land.begin(f"port lost: servo (SSC-32): {type(exc).__name__}: "
                                        f"{exc}", t, x_hat, ref)
                     if tm is not None and k % self.telemetry_every == 0:

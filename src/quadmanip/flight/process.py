@@ -130,19 +130,27 @@ class FlightProcess:
     ready_timeout : float
         Seconds to wait for ``READY`` (loading the compiled kernels; a fresh worktree
         compiles them first, tens of seconds).
+    new_session : bool
+        Start the child in its own session (its own scheduler group, see below).
 
     Use as a context manager: leaving it reaps the child whatever happened.
     """
 
     def __init__(self, run: FlightRun, ports: FlightPorts, report: Path, *,
-                 ready_timeout: float = 600.0) -> None:
+                 ready_timeout: float = 600.0, new_session: bool = True) -> None:
         self.run = run
         self.report_path = Path(report)
         self.ready_timeout = float(ready_timeout)
         # stdout a pipe (READY); stderr inherited: the child's warnings and errors show as
-        # they happen; close_fds (the default) keeps the ptys' masters out of the child
+        # they happen; close_fds (the default) keeps the ptys' masters out of the child.
+        # Its own session: Linux's scheduler (autogroup) shares the CPU between sessions
+        # first, so the flight program gets its own share, as a program started from
+        # another terminal would (see docs/hardware.md: in one session, 9-20 % late
+        # cycles at load 3-4); a terminal's Ctrl-C then reaches only this process, which
+        # stops the child (close())
         self.proc = subprocess.Popen(run.argv(ports, self.report_path), stdin=subprocess.PIPE,
-                                     stdout=subprocess.PIPE, close_fds=True)
+                                     stdout=subprocess.PIPE, close_fds=True,
+                                     start_new_session=new_session)
         self._stop_sent = False
 
     @property

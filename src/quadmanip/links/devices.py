@@ -141,6 +141,10 @@ class VirtualDevice:
         self._push(when, "out", self.tx.corrupt(data))
 
     def _serve(self) -> None:
+        from ..flight.realtime import request_short_slice
+
+        # answered soon after a request arrives, on a busy machine
+        request_short_slice()
         try:
             while not self._stop.is_set():
                 now = time.monotonic()

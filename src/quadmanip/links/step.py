@@ -134,6 +134,7 @@ class StepPlant(_ClockedPlant):
         # engine does not step before t = 0) while the flight software's estimator aligns,
         # as the simulator's own preflight does (Scenario.sensors.preflight)
         super().__init__(time_scale, clock, -float(preflight))
+        self._started = False
         self.engine = Engine(scenario, external=True)
         self.params = self.engine.params
         self._rotor_wrench = rotor_wrench
@@ -202,9 +203,21 @@ class StepPlant(_ClockedPlant):
         return self.engine.result()
 
     # ------------------------------------------------------------------ stepping
+    def now(self) -> float:
+        """Plant time; held at ``-preflight`` until :meth:`start`.
+
+        Before, plant time ran from construction and jumped back at :meth:`start`: the
+        GPS device, ticking from the rig's start, scheduled its next fix seconds into
+        the jumped-back future (``hil`` with the flight process: the child loads for
+        2-5 s, so no fix came in a 4 s flight), and its delay line saw time reverse."""
+        if not self._started:
+            return self._t_start
+        return super().now()
+
     def start(self) -> StepPlant:
-        """Restart plant time at 0 and begin stepping."""
+        """Start plant time at ``-preflight`` and begin stepping."""
         self._t0 = self._clock()
+        self._started = True
         self._thread.start()
         return self
 
@@ -235,6 +248,10 @@ class StepPlant(_ClockedPlant):
                 self._snap = (eng.t, x[:NQ].copy(), v, (v - v_prev) / self.Tc)
 
     def _run(self) -> None:
+        from ..flight.realtime import request_short_slice
+
+        # each sample is a short burst due at its period
+        request_short_slice()
         eng, Tc = self.engine, self.Tc
         try:
             while not self._stop.is_set() and not eng.done:
