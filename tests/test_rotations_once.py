@@ -10,7 +10,7 @@ from scipy.spatial.transform import Rotation
 from quadmanip import rotations
 from quadmanip.estimation import rotations as est_rotations
 from quadmanip.kinematics import _kernels as kin
-from quadmanip.sim.summary import _rot
+from quadmanip.sim import _post
 
 angle = st.floats(-3.0, 3.0)
 
@@ -18,6 +18,7 @@ angle = st.floats(-3.0, 3.0)
 def test_every_stage_imports_the_one_zyx_rotation():
     assert kin.rot_zyx is rotations.rot_zyx
     assert est_rotations.so3_exp is rotations.so3_exp
+    assert _post.rot_zyx is rotations.rot_zyx  # the summary's EE rotation error
 
 
 @settings(max_examples=30, deadline=None)
@@ -29,8 +30,6 @@ def test_zyx_matches_scipy_and_the_body_transform(phi, theta, psi, x, y, z):
     np.testing.assert_allclose(R, want, atol=1e-12)
     np.testing.assert_allclose(rotations.to_body(phi, theta, psi, x, y, z), R.T @ [x, y, z],
                                atol=1e-12)
-    np.testing.assert_allclose(_rot(np.array([phi]), np.array([theta]), np.array([psi]))[0],
-                               R, atol=0)
 
 
 @settings(max_examples=30, deadline=None)
