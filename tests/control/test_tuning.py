@@ -110,10 +110,10 @@ def test_evaluate_in_one_batch_equals_simulate_one_by_one():
                            payloads=(0, 1))
     scs = random_missions(4, seed=8, knobs=kn)
     scs[2] = apply_values(scs[2], {"sim.max_tilt": 1e-4}, "mission 2")  # diverges
-    gains = start_gains("fbl")
+    gains = start_gains("dflc")
     seen = []
-    got = evaluate(scs, "fbl", gains, workers=2, progress=lambda d, n: seen.append((d, n)))
-    ref = [_fly_one((s, "fbl", gains)) for s in scs]
+    got = evaluate(scs, "dflc", gains, workers=2, progress=lambda d, n: seen.append((d, n)))
+    ref = [_fly_one((s, "dflc", gains)) for s in scs]
     assert got == ref
     assert got[2].status == "diverged" and got[0].status == "completed"
     assert seen[-1] == (4, 4)
