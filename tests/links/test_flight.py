@@ -81,7 +81,8 @@ def test_hil_pulled_servo_port_lands_on_the_pad_and_exits_4(tmp_path, capsys):
 def test_sensor_gate_rejects_what_the_xor_checksum_lets_through():
     """Two flipped bits in one column of an MSP v1 reply keep its XOR checksum: the gate
     rejects a reading beyond the sensor's range or jumping beyond what a body can
-    between readings, and re-anchors after ``relock`` rejections in a row."""
+    between readings, takes a jump that the next reading confirms, and re-anchors
+    after ``relock`` rejections in a row."""
     from quadmanip.flight import SensorGate
     from quadmanip.links.msp import MspDecoder, MultiWiiUnits, RawImu
     from quadmanip.sensors import SensorSuite
@@ -97,7 +98,20 @@ def test_sensor_gate_rejects_what_the_xor_checksum_lets_through():
     assert abs(bad.accel_b[0]) > 60 * 9.8  # through the checksum
     gate = SensorGate(SensorSuite())
     assert gate.imu(level) and not gate.imu(bad)
-    jump = RawImu(np.array([0.0, 0.0, 9.81 + 20.0]), level.gyro_b, level.mag_b)  # +2 g
-    assert [gate.imu(jump) for _ in range(4)] == [False, False, False, True]  # relock
+    def imu(dz: float, p: float = 0.01) -> RawImu:
+        return RawImu(np.array([0.0, 0.0, 9.81 + dz]), np.array([p, 0.0, 0.0]), level.mag_b)
+
+    # +2 g, -2 g, +2 g: no two in a row agree; the fourth is taken (relock)
+    assert [gate.imu(imu(d)) for d in (20.0, -20.0, 20.0, -20.0)] == [False, False,
+                                                                      False, True]
+    assert gate.rejected == 1 + 3
+    # a rate step of 1.5 rad/s (readings lost meanwhile) confirmed by the next reading
+    gate = SensorGate(SensorSuite())
+    assert gate.imu(imu(0.0))
+    assert [gate.imu(imu(0.0, 1.5)) for _ in range(2)] == [False, True]
+    # a corrupted gyro reading (bit 10: +4.97 rad/s, the old gate's 5 rad/s let it in)
+    assert not gate.imu(imu(0.0, 1.5 + 1024 * units.gyro_lsb))
+    assert gate.imu(imu(0.0, 1.5))  # the true readings go on
     assert gate.altitude(1.0) and not gate.altitude(40.0) and gate.altitude(1.2)
-    assert gate.rejected == 5
+    assert not gate.altitude(20.0) and gate.altitude(20.1)  # confirmed: a real climb
+    assert gate.rejected == 1 + 1 + 1 + 1

@@ -226,7 +226,8 @@ def test_gps_outage_reports_no_fix(tilted_plant):
 def test_gps_reports_from_negative_plant_time_and_pairs_position_with_velocity():
     """The receiver reports during a preflight (plant time < 0), one burst per period
     (the first at once, not twice), and FixAssembler pairs each GGA with its own
-    RMC (or, when the RMC is lost, the VTG), else hands the position out alone."""
+    RMC and VTG (the RMC confirming the position), else drops it or, without
+    ``require_rmc``, hands it out with the VTG's velocity or alone."""
     from quadmanip.links.nmea import FixAssembler, NmeaDecoder
 
     clock = [100.0]
@@ -247,13 +248,21 @@ def test_gps_reports_from_negative_plant_time_and_pairs_position_with_velocity()
     assert [m.msgID for m in msgs] == ["GGA", "RMC", "VTG"]
     asm = FixAssembler(dev.origin)
     out = [asm.feed(m, 0.0) for m in msgs]
-    assert out[0] is None and out[2] is None
-    np.testing.assert_allclose(out[1], [0.0, 0.0, 1.0, 0.0, 0.0], atol=0.02)  # hovering 1 m up
-    # RMC lost: the VTG completes the fix; both lost: the GGA alone after ``hold``
+    assert out[0] is None and out[1] is None  # the epoch goes with its VTG
+    np.testing.assert_allclose(out[2], [0.0, 0.0, 1.0, 0.0, 0.0], atol=0.02)  # hovering 1 m up
+    # the RMC confirms the GGA's position; lost, the epoch is dropped (require_rmc)
     assert asm.feed(msgs[0], 1.0) is None
-    assert asm.feed(msgs[2], 1.05) is not None
-    assert asm.feed(msgs[0], 2.0) is None
+    assert asm.feed(msgs[2], 1.05) is None and asm.rejected == 1
+    # the VTG lost: the epoch goes at ``hold`` with the RMC's velocity
+    assert asm.feed(msgs[0], 2.0) is None and asm.feed(msgs[1], 2.01) is None
     assert asm.poll(2.1) is None
-    alone = asm.poll(2.0 + asm.hold + 0.01)
+    late = asm.poll(2.0 + asm.hold + 0.01)
+    assert late is not None and np.all(np.isfinite(late))
+    # without require_rmc: the VTG's velocity, or the GGA alone after ``hold``
+    loose = FixAssembler(dev.origin, require_rmc=False)
+    assert loose.feed(msgs[0], 1.0) is None and loose.feed(msgs[2], 1.05) is not None
+    assert loose.feed(msgs[0], 2.0) is None and loose.poll(2.1) is None
+    alone = loose.poll(2.0 + loose.hold + 0.01)
     assert alone is not None and np.all(np.isnan(alone[3:])) and np.all(np.isfinite(alone[:3]))
-    assert (asm.fixes, asm.without_velocity) == (3, 1)
+    assert (asm.fixes, asm.without_velocity) == (2, 0)
+    assert (loose.fixes, loose.without_velocity) == (2, 1)

@@ -198,7 +198,11 @@ def hil_cmd(
     pre = sc.sensors.preflight if preflight is None else scalar("--preflight", preflight,
                                                                  lo=0.0, hi=600.0)
     scalar("--sensor-timeout", sensor_timeout, lo=0.0, lo_open=True)
-    plant = StepPlant(sc, time_scale=time_scale, preflight=pre)
+    # the plant flies what the flight software flies: ended at ``dur``, not the
+    # scenario's end (it ran on under the last motor command until the flight process
+    # had been reaped: at 1 % byte errors a 20 s flight tumbled 0.2 s after its end)
+    plant = StepPlant(sc if dur >= sc.duration else sc.model_copy(update={"duration": dur}),
+                      time_scale=time_scale, preflight=pre)
     fs = (FlightSoftware(sc, FlightPorts("", "", ""), time_scale=time_scale,
                          sensor_timeout=sensor_timeout) if flight_process == "thread" else None)
     run = FlightRun(scenario, controller, dur, pre, time_scale, sensor_timeout)

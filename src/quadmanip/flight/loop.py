@@ -28,7 +28,8 @@ Failsafes (:class:`FlightFailsafe`, exit code 4 in the CLI, the cause logged):
   down onto the pad on the IMU and what is left of the estimate, then motors idle.
 
 GPS fixes: :class:`~quadmanip.links.nmea.FixAssembler` pairs each GGA with its
-RMC (or VTG); an outage (no fix) is not a failsafe: the estimator coasts.
+RMC and VTG, and drops an epoch whose position the RMC does not confirm; an outage
+(no fix) is not a failsafe: the estimator coasts.
 """
 
 from __future__ import annotations
@@ -146,13 +147,27 @@ class SensorGate:
     a flipped high bit makes a reading of tens of g.  A reading is rejected (the last
     one held, as for a lost reply) when it lies outside its sensor's full-scale range,
     or jumps from the last accepted one by more than a body can between two readings
-    (``gyro_step`` rad/s, ``accel_step`` m/s^2, ``alt_step`` m); after ``relock``
-    consecutive jump rejections the reading is accepted (the vehicle really moved while
-    readings were lost).  Measured at 1 % byte errors, before the gate: pitch estimate
-    7 deg off after the preflight, X 8 m.
+    (``gyro_step`` rad/s, ``accel_step`` m/s^2, ``alt_step`` m).  A rejected reading
+    that agrees (within the same steps) with the reading rejected just before it is
+    accepted: two independently corrupted readings do not agree, so either the vehicle
+    really moved while readings were lost, or the reference itself was a corrupted
+    reading that got through (below); after ``relock`` consecutive jump rejections the
+    reading is accepted whatever it is.
+
+    ``gyro_step`` = 1 rad/s per reading: the thesis vehicle's largest roll torque,
+    ~1.5 N m on I_x = 0.0132 kg m^2, changes the rate by 0.2 rad/s in a 1.8 ms period
+    (5x margin).  It was 5 rad/s, and a flip of the gyro's bit 10 (1024 counts of
+    4/14.375 deg/s = 4.97 rad/s) got through as the reference; the true readings after
+    it were then rejected as jumps and the corrupted one held for the ``relock``
+    cycles: a HIL flight at 1 % byte errors took 5 deg of roll error in 12 ms from
+    one such reading and was lost.  Offline, 200,000 replies of a smooth rotation at
+    1 % byte errors (``tests/links/test_sensor_gate.py`` flies 30,000): gyro error of
+    the held readings integrated over the run 0.171 rad with the old gate, 0.024 rad
+    with this one (30,000: 0.015 and 0.001).
+    Measured before any gate: pitch estimate 7 deg off after the preflight, X 8 m.
     """
 
-    def __init__(self, suite, gyro_step: float = 5.0, accel_step: float = 15.0,
+    def __init__(self, suite, gyro_step: float = 1.0, accel_step: float = 15.0,
                  alt_step: float = 5.0, relock: int = 3) -> None:
         self.gyro_max = 1.01 * suite.gyro.full_scale
         self.accel_max = 1.01 * suite.accel.full_scale
@@ -160,33 +175,42 @@ class SensorGate:
         self.gyro_step, self.accel_step, self.alt_step = gyro_step, accel_step, alt_step
         self.relock = relock
         self._imu = None
+        self._imu_rejected = None  #: the last reading rejected for a jump (None: accepted)
         self._alt = math.nan
+        self._alt_rejected = math.nan
         self._n_imu = self._n_alt = 0
         self.rejected = 0  #: readings rejected
+
+    def _imu_close(self, r, ref) -> bool:
+        return bool(np.all(np.abs(r.gyro_b - ref.gyro_b) <= self.gyro_step)
+                    and np.all(np.abs(r.accel_b - ref.accel_b) <= self.accel_step))
 
     def imu(self, r) -> bool:
         """True if the RawImu ``r`` is plausible (then it becomes the reference)."""
         g, a, m = r.gyro_b, r.accel_b, r.mag_b
-        ok = (np.all(np.abs(g) <= self.gyro_max) and np.all(np.abs(a) <= self.accel_max)
-              and not np.any(np.abs(m) > self.mag_max))
+        ok = bool(np.all(np.abs(g) <= self.gyro_max) and np.all(np.abs(a) <= self.accel_max)
+                  and not np.any(np.abs(m) > self.mag_max))
         if ok and self._imu is not None and self._n_imu < self.relock:
-            ok = (np.all(np.abs(g - self._imu.gyro_b) <= self.gyro_step)
-                  and np.all(np.abs(a - self._imu.accel_b) <= self.accel_step))
+            ok = self._imu_close(r, self._imu) or (
+                self._imu_rejected is not None and self._imu_close(r, self._imu_rejected))
             self._n_imu = 0 if ok else self._n_imu + 1
+            self._imu_rejected = None if ok else r
         if ok:
-            self._imu, self._n_imu = r, 0
+            self._imu, self._n_imu, self._imu_rejected = r, 0, None
         else:
             self.rejected += 1
-        return bool(ok)
+        return ok
 
     def altitude(self, z: float) -> bool:
         """True if the barometer's altitude ``z`` [m] is plausible."""
         ok = math.isfinite(z)
         if ok and math.isfinite(self._alt) and self._n_alt < self.relock:
-            ok = abs(z - self._alt) <= self.alt_step
+            ok = (abs(z - self._alt) <= self.alt_step
+                  or abs(z - self._alt_rejected) <= self.alt_step)
             self._n_alt = 0 if ok else self._n_alt + 1
+            self._alt_rejected = math.nan if ok else z
         if ok:
-            self._alt, self._n_alt = z, 0
+            self._alt, self._n_alt, self._alt_rejected = z, 0, math.nan
         else:
             self.rejected += 1
         return ok
@@ -633,7 +657,9 @@ class FlightSoftware:
         finally:
             rep.decoders = {"fc": {**msp_dec.stats.as_dict(), "implausible": gate.rejected},
                             "gps": {**nmea_dec.stats.as_dict(), "fixes": assembler.fixes,
-                                    "fixes_without_velocity": assembler.without_velocity}}
+                                    "fixes_without_velocity": assembler.without_velocity,
+                                    "fixes_rejected": assembler.rejected,
+                                    "velocity_mismatch": assembler.velocity_mismatch}}
             try:
                 fc.write(SetMotor((1000,) * 8).frame().encode())
             except Exception:  # noqa: BLE001 - best effort on a port that may be gone

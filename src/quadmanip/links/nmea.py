@@ -162,64 +162,115 @@ def velocity_from_vtg(msg) -> np.ndarray:
 
 
 class FixAssembler:
-    """One fix per receiver epoch: a GGA's position with the velocity of its burst.
+    """One fix per receiver epoch: a GGA's position with the velocity of its burst,
+    cross-checked between the epoch's sentences.
 
     The receiver sends GGA, RMC, VTG each epoch; at 9600 baud the burst spans
     ~0.2 s, so the position (GGA) arrives ~80 ms before the velocity (RMC, then
     VTG).  Using each sentence as it came applied last epoch's velocity with this
-    epoch's position (1 s stale in flight).  Here a valid GGA waits for the RMC of
-    the same UTC time, or for the VTG that follows it (when the RMC was lost to a
-    line error), and the pair is one fix ``(X, Y, Z, Xd, Yd)``; a GGA whose velocity
-    does not come within ``hold`` seconds is handed out alone (velocity NaN), as is
-    one followed by the next epoch's GGA.
+    epoch's position (1 s stale in flight).  Here a valid GGA opens an epoch, the RMC
+    of the same UTC time and the VTG that follows join it, and the epoch is handed out
+    as one fix ``(X, Y, Z, Xd, Yd)`` when its VTG comes, when the next GGA comes, or
+    ``hold`` seconds after its GGA, whichever is first.
+
+    **Cross-checks.**  NMEA's checksum is an XOR of the sentence's bytes: two bit
+    errors in the same bit position of two bytes cancel, and the sentence passes with
+    wrong digits.  Measured through :class:`~quadmanip.links.line.Line` at 1 % byte
+    errors, 9600 baud (20,000 bursts, ``tests/links/test_nmea_crosscheck.py``): taking
+    each sentence as it came, 0.48 % of the fixes handed out were wrong, by 0.07 m to
+    4,000 km in position and 0.07 to 110 m/s in velocity -- the few-metre ones pass the
+    estimator's innovation gate (a HIL flight was lost to one: the horizontal
+    estimate pulled 1.4 m off, the gate then refusing the true fixes).  The RMC
+    carries the GGA's latitude and longitude, the VTG the RMC's speed and course, both
+    written by the receiver with the same digits, so:
+
+    * an epoch whose RMC position differs from its GGA's is dropped (``rejected``);
+    * with ``require_rmc`` (default), an epoch without its RMC (lost to the line) is
+      dropped too: its position cannot be checked.  This halves the fixes at 1 %
+      byte errors (the remaining ones: 0.04 % wrong, by <= 0.1 m) and changes nothing
+      on a clean line;
+    * the velocity is the RMC's when the VTG agrees with it (or is lost), the VTG's
+      when the RMC is lost (only without ``require_rmc``), NaN when the two disagree.
 
     Parameters
     ----------
     origin : GeoOrigin
         Origin of {I} (ENU).
     hold : float
-        Longest a GGA waits for its velocity [s] (of the caller's clock).
+        Longest an epoch waits for its VTG after its GGA [s] (of the caller's clock).
+    require_rmc : bool
+        Hand out only positions confirmed by the epoch's RMC (above).
     """
 
-    def __init__(self, origin: GeoOrigin | None = None, hold: float = 0.3) -> None:
+    def __init__(self, origin: GeoOrigin | None = None, hold: float = 0.3,
+                 require_rmc: bool = False) -> None:
         if not (hold > 0 and math.isfinite(hold)):
             raise InputError(f"hold = {hold}: must be a finite time > 0 s")
         self.origin = origin or GeoOrigin()
         self.hold = float(hold)
-        self._pending: tuple[object, float, np.ndarray] | None = None  # (utc, t, enu)
+        self.require_rmc = bool(require_rmc)
+        self._pending: _Epoch | None = None
         self.fixes = 0  #: fixes handed out
         self.without_velocity = 0  #: of which without velocity
+        self.rejected = 0  #: epochs dropped by the cross-checks (position not confirmed)
+        self.velocity_mismatch = 0  #: fixes handed out without velocity: RMC != VTG
 
-    def _emit(self, vel: np.ndarray) -> np.ndarray:
-        assert self._pending is not None
-        pos = self._pending[2]
-        self._pending = None
+    def _emit(self) -> np.ndarray | None:
+        ep, self._pending = self._pending, None
+        if ep is None:
+            return None
+        if ep.mismatch or (self.require_rmc and ep.rmc is None):
+            self.rejected += 1
+            return None
+        vel = ep.rmc if ep.rmc is not None else ep.vtg
+        if vel is None:
+            vel = np.full(2, np.nan)
+        elif ep.rmc is not None and ep.vtg is not None and not np.allclose(
+                ep.rmc, ep.vtg, rtol=0.0, atol=1e-3, equal_nan=True):
+            vel = np.full(2, np.nan)
+            self.velocity_mismatch += 1
         self.fixes += 1
         if not np.all(np.isfinite(vel)):
             self.without_velocity += 1
-        return np.concatenate([pos, vel])
+        return np.concatenate([ep.position, vel])
 
     def feed(self, msg, t: float) -> np.ndarray | None:
         """Take one parsed sentence received at ``t``; a completed fix (5,) or None."""
         out = None
         mid = getattr(msg, "msgID", "")
+        ep = self._pending
         if mid == "GGA":
-            if self._pending is not None:
-                out = self._emit(np.full(2, np.nan))
+            out = self._emit()
             pos = fix_from_gga(msg, self.origin)
             if np.all(np.isfinite(pos)):
-                self._pending = (msg.time, t, pos)
-        elif self._pending is not None and mid == "RMC" and msg.time == self._pending[0]:
-            out = self._emit(velocity_from_rmc(msg))
-        elif self._pending is not None and mid == "VTG":
-            out = self._emit(velocity_from_vtg(msg))
+                self._pending = _Epoch(msg.time, t, pos, msg.lat, msg.lon)
+        elif ep is not None and mid == "RMC" and msg.time == ep.utc and ep.rmc is None:
+            ep.rmc = velocity_from_rmc(msg)
+            ep.mismatch = msg.lat != ep.lat or msg.lon != ep.lon
+        elif ep is not None and mid == "VTG":
+            ep.vtg = velocity_from_vtg(msg)
+            out = self._emit()
         return out
 
     def poll(self, t: float) -> np.ndarray | None:
-        """The waiting GGA alone once it has waited ``hold`` (its velocity was lost)."""
-        if self._pending is not None and t - self._pending[1] > self.hold:
-            return self._emit(np.full(2, np.nan))
+        """The waiting epoch once ``hold`` has passed since its GGA (its VTG was lost)."""
+        if self._pending is not None and t - self._pending.t > self.hold:
+            return self._emit()
         return None
+
+
+@dataclass
+class _Epoch:
+    """One receiver epoch being assembled (FixAssembler)."""
+
+    utc: object
+    t: float
+    position: np.ndarray
+    lat: object
+    lon: object
+    rmc: np.ndarray | None = None
+    vtg: np.ndarray | None = None
+    mismatch: bool = False
 
 
 class NmeaDecoder(FrameScanner):
