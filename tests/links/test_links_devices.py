@@ -246,7 +246,7 @@ def test_gps_reports_from_negative_plant_time_and_pairs_position_with_velocity()
     assert [bool(b) for b in bursts] == [True, False, False, True]
     msgs = list(NmeaDecoder().feed(bursts[0]))
     assert [m.msgID for m in msgs] == ["GGA", "RMC", "VTG"]
-    asm = FixAssembler(dev.origin)
+    asm = FixAssembler(dev.origin, require_rmc=True)
     out = [asm.feed(m, 0.0) for m in msgs]
     assert out[0] is None and out[1] is None  # the epoch goes with its VTG
     np.testing.assert_allclose(out[2], [0.0, 0.0, 1.0, 0.0, 0.0], atol=0.02)  # hovering 1 m up
@@ -258,8 +258,8 @@ def test_gps_reports_from_negative_plant_time_and_pairs_position_with_velocity()
     assert asm.poll(2.1) is None
     late = asm.poll(2.0 + asm.hold + 0.01)
     assert late is not None and np.all(np.isfinite(late))
-    # without require_rmc: the VTG's velocity, or the GGA alone after ``hold``
-    loose = FixAssembler(dev.origin, require_rmc=False)
+    # without require_rmc (the default): the VTG's velocity, or the GGA alone after ``hold``
+    loose = FixAssembler(dev.origin)
     assert loose.feed(msgs[0], 1.0) is None and loose.feed(msgs[2], 1.05) is not None
     assert loose.feed(msgs[0], 2.0) is None and loose.poll(2.1) is None
     alone = loose.poll(2.0 + loose.hold + 0.01)

@@ -185,12 +185,13 @@ class FixAssembler:
     written by the receiver with the same digits, so:
 
     * an epoch whose RMC position differs from its GGA's is dropped (``rejected``);
-    * with ``require_rmc`` (default), an epoch without its RMC (lost to the line) is
-      dropped too: its position cannot be checked.  This halves the fixes at 1 %
-      byte errors (the remaining ones: 0.04 % wrong, by <= 0.1 m) and changes nothing
-      on a clean line;
+    * with ``require_rmc``, an epoch without its RMC (lost to the line) is dropped
+      too: its position cannot be checked.  That leaves 0.04 % wrong (<= 0.1 m) but
+      halves the fixes at 1 % byte errors, and four HIL flights with it were all lost
+      to coasting (docs/hardware.md), so it is off by default: 0.25 % wrong remain,
+      GGAs whose RMC was lost;
     * the velocity is the RMC's when the VTG agrees with it (or is lost), the VTG's
-      when the RMC is lost (only without ``require_rmc``), NaN when the two disagree.
+      when the RMC is lost (without ``require_rmc``), NaN when the two disagree.
 
     Parameters
     ----------
