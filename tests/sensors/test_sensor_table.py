@@ -133,8 +133,9 @@ def test_latency_delays_the_true_state_in_both_front_ends():
     np.testing.assert_allclose(s.gps[:, 0], np.clip(s.t_gps - lat, 0.0, None), atol=1e-12)
     # the simulator's delay line of the true state gives the same, step by step
     line = delay_line(lat, 1e-3)
-    qd, vd = np.empty(NQ), np.empty(NV)
+    qv = np.empty(NQ + NV)
+    qd, vd = qv[:NQ], qv[NQ:]
     for k in range(t.size):
         delay_push(line, t[k], q[k], v[k])
-    assert delay_read(line, t[-1] - lat, qd, vd)
+    assert delay_read(line, t[-1] - lat, qv)
     assert qd[0] == pytest.approx(t[-1] - lat, abs=1e-12) and vd[0] == 1.0

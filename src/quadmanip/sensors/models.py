@@ -189,34 +189,49 @@ def gps_push(state: np.ndarray, t: float, q: np.ndarray) -> None:
 
 
 @njit(cache=True)
-def gps_delayed(state: np.ndarray, t: float, out: np.ndarray) -> bool:
-    """Position at time ``t`` from the delay line (linear interpolation, clamped at its ends)."""
-    cap = int(state[GPS_CAP])
-    count = int(state[GPS_COUNT])
+def ring_interp(line: np.ndarray, head_i: int, count_i: int, cap_i: int, buf: int,
+                rec: int, t: float, out: np.ndarray) -> bool:
+    """The values at time ``t`` of a ring buffer of records ``(t, x_0 .. x_{rec-2})``
+    in ``line`` (head, count and capacity at the given indices, records from ``buf``)
+    into ``out``: linear interpolation between the records around ``t``, clamped at
+    the buffer's ends.  False when it is empty.  The one reader of both delay lines
+    (the GPS position's, :func:`gps_delayed`, and the true state's,
+    :func:`quadmanip.sensors.schedule.delay_read`)."""
+    cap = int(line[cap_i])
+    count = int(line[count_i])
     if count == 0:
         return False
-    head = int(state[GPS_HEAD])
+    head = int(line[head_i])
     # newest first: walk back until a record at or before t
     prev = -1
+    base = 0
     for k in range(count):
         idx = (head - 1 - k) % cap
-        base = GPS_BUF + GPS_REC * idx
-        if state[base] <= t:
-            if prev < 0:
-                for j in range(3):
-                    out[j] = state[base + 1 + j]
-            else:
-                pb = GPS_BUF + GPS_REC * prev
-                span = state[pb] - state[base]
-                a = (t - state[base]) / span if span > 0.0 else 0.0
-                for j in range(3):
-                    out[j] = state[base + 1 + j] + a * (state[pb + 1 + j] - state[base + 1 + j])
-            return True
+        base = buf + rec * idx
+        if line[base] <= t:
+            break
         prev = idx
-    base = GPS_BUF + GPS_REC * prev  # older than the whole line: the oldest record
-    for j in range(3):
-        out[j] = state[base + 1 + j]
+        base = -1
+    if base < 0:  # older than the whole line: the oldest record
+        base = buf + rec * prev
+        prev = -1
+    if prev < 0:
+        for i in range(rec - 1):
+            out[i] = line[base + 1 + i]
+        return True
+    pb = buf + rec * prev
+    span = line[pb] - line[base]
+    a = (t - line[base]) / span if span > 0.0 else 0.0
+    for i in range(rec - 1):
+        x0 = line[base + 1 + i]
+        out[i] = x0 + a * (line[pb + 1 + i] - x0)
     return True
+
+
+@njit(cache=True)
+def gps_delayed(state: np.ndarray, t: float, out: np.ndarray) -> bool:
+    """Position at time ``t`` from the delay line (linear interpolation, clamped at its ends)."""
+    return ring_interp(state, GPS_HEAD, GPS_COUNT, GPS_CAP, GPS_BUF, GPS_REC, t, out)
 
 
 @njit(cache=True)

@@ -31,6 +31,7 @@ from numba import njit
 
 from ..errors import InputError
 from ..state import NQ, NV
+from .models import ring_interp
 from .specs import SensorSuite
 from .table import SENSORS, SensorKind
 
@@ -152,42 +153,9 @@ def delay_push(line: np.ndarray, t: float, q: np.ndarray, v: np.ndarray) -> None
 
 
 @njit(cache=True)
-def delay_read(line: np.ndarray, t: float, q: np.ndarray, v: np.ndarray) -> bool:
-    """The true state at time ``t`` from the line into ``q``, ``v``: linear
-    interpolation between the records around ``t``, clamped at the line's ends (the
-    arithmetic of :func:`quadmanip.sensors.models.gps_delayed`, entry by entry).
+def delay_read(line: np.ndarray, t: float, qv: np.ndarray) -> bool:
+    """The true state at time ``t`` from the line into ``qv`` (q then v, NQ + NV):
+    linear interpolation between the records around ``t``, clamped at the line's ends
+    (:func:`quadmanip.sensors.models.ring_interp`, the GPS delay line's reader too).
     False when the line is empty."""
-    cap = int(line[DL_CAP])
-    count = int(line[DL_COUNT])
-    if count == 0:
-        return False
-    head = int(line[DL_HEAD])
-    # newest first: walk back until a record at or before t
-    prev = -1
-    base = 0
-    for k in range(count):
-        idx = (head - 1 - k) % cap
-        base = DL_BUF + DL_REC * idx
-        if line[base] <= t:
-            break
-        prev = idx
-        base = -1
-    if base < 0:  # older than the whole line: the oldest record
-        base = DL_BUF + DL_REC * prev
-        prev = -1
-    if prev < 0:
-        for i in range(NQ):
-            q[i] = line[base + 1 + i]
-        for i in range(NV):
-            v[i] = line[base + 1 + NQ + i]
-        return True
-    pb = DL_BUF + DL_REC * prev
-    span = line[pb] - line[base]
-    a = (t - line[base]) / span if span > 0.0 else 0.0
-    for i in range(NQ):
-        x0 = line[base + 1 + i]
-        q[i] = x0 + a * (line[pb + 1 + i] - x0)
-    for i in range(NV):
-        x0 = line[base + 1 + NQ + i]
-        v[i] = x0 + a * (line[pb + 1 + NQ + i] - x0)
-    return True
+    return ring_interp(line, DL_HEAD, DL_COUNT, DL_CAP, DL_BUF, DL_REC, t, qv)

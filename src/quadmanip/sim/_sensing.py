@@ -134,6 +134,7 @@ def sense_step(t, q, v, vdot, spec, st, noise, rec, ng):
     ns = st[ST_NAV:ST_NAV + NNS]
     qd = st[ST_QD:ST_QD + NQ]
     vd = st[ST_VD:ST_VD + NV]
+    qvd = st[ST_QD:ST_VD + NV]  # the two above, as delay_read fills them
     imu = False
     for s in range(N_SENSORS):
         if not is_due(t, st[ST_NEXT + s]):
@@ -145,7 +146,7 @@ def sense_step(t, q, v, vdot, spec, st, noise, rec, ng):
             ss = st[ST_SSTATE + STATE_OFF[s]:ST_SSTATE + STATE_OFF[s] + STATE_SIZE[s]]
             lat = spec[SP_LATENCY + s]
             if lat > 0.0:
-                delay_read(line, t - lat, qd, vd)
+                delay_read(line, t - lat, qvd)
                 read_sensor(s, qd, vd, vdot, sp, ss, noise[s][j], out)
             else:
                 read_sensor(s, q, v, vdot, sp, ss, noise[s][j], out)
