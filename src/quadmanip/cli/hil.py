@@ -16,6 +16,7 @@ from .._validate import scalar
 from ..control import CONTROLLERS
 from ..errors import InputError
 from ..sim import BUILTIN_SCENARIOS
+from ..state import Q_NAMES, V_NAMES
 
 err = Console(stderr=True, soft_wrap=True)
 
@@ -295,7 +296,13 @@ def hil_cmd(
         s["flight_process"] = flight_process
         sj.write_text(json.dumps(s, indent=2))
         np.savetxt(staging / "flight_estimates.csv", xh, delimiter=",",
-                   header="t," + ",".join(f"xhat{i}" for i in range(16)), comments="")
+                   header="t," + ",".join(f"{n}_est" for n in Q_NAMES + V_NAMES),
+                   comments="")
+        # per GPS fix: what the estimator was handed and which updates it applied
+        np.savetxt(staging / "flight_gps.csv",
+                   np.array(rep.gps_log, dtype=np.float64).reshape(
+                       -1, len(rep.GPS_LOG_COLUMNS)), delimiter=",",
+                   header=",".join(rep.GPS_LOG_COLUMNS), comments="", fmt="%.6g")
         # per cycle [s]: what late_cycles.cycle_timing summarises, for finding late cycles
         np.savetxt(staging / "flight_timing.csv",
                    np.array(rep.timing, dtype=np.float64).reshape(-1, 3), delimiter=",",

@@ -44,7 +44,12 @@ H_VAGE = H_AGE + 1  #: time since the last velocity fix accepted on both axes [s
 H_INIT = H_VAGE + 1  #: 1.0 after the first fix
 H_ACC = H_INIT + 1  #: last inertial acceleration a_I (2: x, y) [m/s^2], bias not removed
 H_OUT = H_ACC + 2  #: output (smoothed) estimate: X, Xd, Y, Yd (4)
-NH = H_OUT + 4
+#: what the last GPS fix did, a bit mask of the updates applied (FIX_* bits)
+H_FIX_APPLIED = H_OUT + 4
+NH = H_FIX_APPLIED + 1
+
+#: :data:`H_FIX_APPLIED` bits: position X, position Y, velocity X, velocity Y applied
+FIX_POS_X, FIX_POS_Y, FIX_VEL_X, FIX_VEL_Y = 1, 2, 4, 8
 
 HG_SIGMA_P = 0  #: GPS position std per axis [m]
 HG_SIGMA_V = 1  #: GPS velocity std per axis [m/s]
@@ -232,8 +237,10 @@ def hor_aid_reference(hs: np.ndarray, hg: np.ndarray) -> tuple[bool, float, floa
 def hor_step(hs: np.ndarray, hg: np.ndarray, aix: float, aiy: float, dt: float,
              gps: np.ndarray, new_gps: bool) -> None:
     """Predict with the inertial acceleration ``(aix, aiy)`` over ``dt``, apply a new GPS
-    fix (``gps``: X, Y, Z and optionally Xd, Yd; NaN velocity = not reported), and pull
-    the output estimate towards the filter."""
+    fix (``gps``: X, Y, Z and optionally Xd, Yd; NaN velocity = not reported, NaN X or
+    Y = a velocity-only fix, applied once the filter runs; Z is not used), and pull the
+    output estimate towards the filter.  :data:`H_FIX_APPLIED` says which of the fix's
+    updates were applied."""
     hs[H_ACC] = aix
     hs[H_ACC + 1] = aiy
     hs[H_AGE] += dt
@@ -247,8 +254,14 @@ def hor_step(hs: np.ndarray, hg: np.ndarray, aix: float, aiy: float, dt: float,
         hs[o] += hs[o + 1] * dt + 0.5 * a * dt * dt
         hs[o + 1] += a * dt
     has_v = gps.shape[0] >= 5 and math.isfinite(gps[3]) and math.isfinite(gps[4])
+    has_p = math.isfinite(gps[0]) and math.isfinite(gps[1])
     v_ok = True
-    if new_gps and math.isfinite(gps[0]) and math.isfinite(gps[1]):
+    if new_gps:
+        hs[H_FIX_APPLIED] = 0.0
+    # a fix initialises the filter with its position; once running, a fix without a
+    # position (the receiver's velocity alone: its GGA and RMC lost on the line)
+    # applies its velocity
+    if new_gps and (has_p or (has_v and hs[H_INIT] != 0.0)):
         sp = hg[HG_SIGMA_P]
         sv = hg[HG_SIGMA_V]
         if hs[H_INIT] == 0.0:
@@ -267,6 +280,7 @@ def hor_step(hs: np.ndarray, hg: np.ndarray, aix: float, aiy: float, dt: float,
                 hs[H_OUT + 2 * ax] = hs[b + KF_POS]
                 hs[H_OUT + 2 * ax + 1] = hs[b + KF_VEL]
             hs[H_INIT] = 1.0
+            hs[H_FIX_APPLIED] = FIX_POS_X + FIX_POS_Y + (FIX_VEL_X + FIX_VEL_Y if has_v else 0)
         else:
             lat = hg[HG_LATENCY]
             fresh = hs[H_VAGE] <= hg[HG_AID_TIMEOUT]
@@ -276,14 +290,19 @@ def hor_step(hs: np.ndarray, hg: np.ndarray, aix: float, aiy: float, dt: float,
             for ax in range(2):
                 b = H_AXIS + ax * KF_N
                 kf_predict(hs, b, hs[H_AGE], qa, qb)
-                a = (aix if ax == 0 else aiy) - hs[b + KF_BIAS]
-                # the fix describes the vehicle lat ago
-                zp = hs[b + KF_POS] - hs[b + KF_VEL] * lat + 0.5 * a * lat * lat
-                kf_update(hs, b, 1.0, -lat, -0.5 * lat * lat, gps[ax] - zp, sp * sp, gate)
+                if has_p:
+                    a = (aix if ax == 0 else aiy) - hs[b + KF_BIAS]
+                    # the fix describes the vehicle lat ago
+                    zp = hs[b + KF_POS] - hs[b + KF_VEL] * lat + 0.5 * a * lat * lat
+                    if kf_update(hs, b, 1.0, -lat, -0.5 * lat * lat, gps[ax] - zp, sp * sp,
+                                 gate):
+                        hs[H_FIX_APPLIED] += FIX_POS_X if ax == 0 else FIX_POS_Y
                 if has_v:
                     a = (aix if ax == 0 else aiy) - hs[b + KF_BIAS]
                     zv = hs[b + KF_VEL] - a * lat
-                    if not kf_update(hs, b, 0.0, 1.0, lat, gps[3 + ax] - zv, sv * sv, gate):
+                    if kf_update(hs, b, 0.0, 1.0, lat, gps[3 + ax] - zv, sv * sv, gate):
+                        hs[H_FIX_APPLIED] += FIX_VEL_X if ax == 0 else FIX_VEL_Y
+                    else:
                         v_ok = False
         hs[H_AGE] = 0.0
         if has_v and v_ok:

@@ -27,9 +27,9 @@ Failsafes (:class:`FlightFailsafe`, exit code 4 in the CLI, the cause logged):
 - another link lost (SSC-32, GPS, telemetry): :class:`Landing` flies the vehicle
   down onto the pad on the IMU and what is left of the estimate, then motors idle.
 
-GPS fixes: :class:`~quadmanip.links.nmea.FixAssembler` pairs each GGA with its
-RMC and VTG, and drops an epoch whose position the RMC does not confirm; an outage
-(no fix) is not a failsafe: the estimator coasts.
+GPS fixes: :class:`~quadmanip.links.nmea.FixAssembler` makes one fix of each epoch's
+GGA, RMC and VTG (whichever arrived), and drops an epoch whose RMC contradicts its GGA;
+an outage (no fix) is not a failsafe: the estimator coasts.
 """
 
 from __future__ import annotations
@@ -91,6 +91,14 @@ class FlightReport:
     #: per cycle, wall seconds: (sensor reads incl. waiting for the replies, the rest of
     #: the cycle, start after the period's due time)
     timing: list[tuple[float, float, float]] = field(default_factory=list, repr=False)
+    #: per GPS fix handed to the estimator: (t, X, Y, Xd, Yd, applied), the fix in {I}
+    #: [m, m/s] (NaN: not in the fix) and the bit mask of the updates the horizontal
+    #: filter applied (``estimation.horizontal.FIX_*``: 1 X, 2 Y, 4 Xd, 8 Yd; the rest
+    #: refused by the innovation gate)
+    gps_log: list[tuple[float, ...]] = field(default_factory=list, repr=False)
+
+    #: the columns of :attr:`gps_log`
+    GPS_LOG_COLUMNS: ClassVar[tuple[str, ...]] = ("t", "X", "Y", "Xd", "Yd", "applied")
 
     @property
     def late_fraction(self) -> float:
@@ -112,8 +120,9 @@ class FlightReport:
         xh = (np.array(self.x_hat, dtype=np.float64) if self.x_hat
               else np.zeros((0, 17)))
         tm = np.array(self.timing, dtype=np.float64).reshape(-1, 3)
+        gl = np.array(self.gps_log, dtype=np.float64).reshape(-1, len(self.GPS_LOG_COLUMNS))
         with atomic_file(path, "wb", what="--report") as fh:
-            np.savez(fh, meta=np.array(meta), x_hat=xh, timing=tm)
+            np.savez(fh, meta=np.array(meta), x_hat=xh, timing=tm, gps_log=gl)
 
     @classmethod
     def load(cls, path) -> FlightReport:
@@ -122,10 +131,11 @@ class FlightReport:
 
         with np.load(path, allow_pickle=False) as z:
             meta = json.loads(str(z["meta"]))
-            xh, tm = z["x_hat"], z["timing"]
+            xh, tm, gl = z["x_hat"], z["timing"], z["gps_log"]
         rep = cls(**meta)
         rep.x_hat = list(xh)
         rep.timing = [tuple(r) for r in tm.tolist()]
+        rep.gps_log = [tuple(r) for r in gl.tolist()]
         return rep
 
     def timing_summary(self) -> dict[str, dict[str, float]]:
@@ -405,7 +415,8 @@ class FlightSoftware:
         import serial
 
         from ..allocation._kernels import allocate
-        from ..estimation.navigation import nav_step, new_nav_state
+        from ..estimation.horizontal import H_FIX_APPLIED
+        from ..estimation.navigation import N_HOR, nav_step, new_nav_state
         from ..links.msp import (
             MSP_ALTITUDE,
             MSP_RAW_IMU,
@@ -589,6 +600,9 @@ class FlightSoftware:
                 t_prev = t
                 nav_step(ns, self._ng, dt, imu.gyro_b, imu.accel_b, imu.mag_b, new_mag,
                          baro, new_baro, math.nan, False, gps, new_gps, x_hat)
+                if new_gps:
+                    rep.gps_log.append((t, gps[0], gps[1], gps[3], gps[4],
+                                        ns[N_HOR + H_FIX_APPLIED]))
                 flying = t >= 0.0 and bool(np.all(np.isfinite(x_hat[:NX])))
                 if t >= 0.0 and not flying:
                     rep.not_ready += 1  # the estimator not yet aligned: estimate only
@@ -658,6 +672,8 @@ class FlightSoftware:
             rep.decoders = {"fc": {**msp_dec.stats.as_dict(), "implausible": gate.rejected},
                             "gps": {**nmea_dec.stats.as_dict(), "fixes": assembler.fixes,
                                     "fixes_without_velocity": assembler.without_velocity,
+                                    "fixes_without_position": assembler.without_position,
+                                    "fixes_from_rmc": assembler.from_rmc,
                                     "fixes_rejected": assembler.rejected,
                                     "velocity_mismatch": assembler.velocity_mismatch}}
             try:

@@ -39,6 +39,7 @@ __all__ = [
     "NmeaDecoder",
     "encode_fix",
     "fix_from_gga",
+    "position_from_rmc",
     "require_pynmeagps",
     "velocity_from_rmc",
     "velocity_from_vtg",
@@ -142,6 +143,17 @@ def fix_from_gga(msg, origin: GeoOrigin | None = None) -> np.ndarray:
     return o.to_enu(float(msg.lat), float(msg.lon), float(msg.alt or 0.0))
 
 
+def position_from_rmc(msg, origin: GeoOrigin | None = None) -> np.ndarray:
+    """ENU position [m] of a parsed RMC message, Z NaN (the RMC has no altitude); NaN
+    when the RMC is void."""
+    if msg.status != "A" or msg.lat == "" or msg.lon == "":
+        return np.full(3, np.nan)
+    o = origin or GeoOrigin()
+    p = o.to_enu(float(msg.lat), float(msg.lon), 0.0)
+    p[2] = np.nan
+    return p
+
+
 def _velocity(speed_ms: float, course_deg: float) -> np.ndarray:
     c = math.radians(course_deg)
     return np.array([speed_ms * math.sin(c), speed_ms * math.cos(c)])
@@ -162,16 +174,24 @@ def velocity_from_vtg(msg) -> np.ndarray:
 
 
 class FixAssembler:
-    """One fix per receiver epoch: a GGA's position with the velocity of its burst,
-    cross-checked between the epoch's sentences.
+    """One fix per receiver epoch, from whichever of the epoch's sentences arrived,
+    cross-checked between them.
 
     The receiver sends GGA, RMC, VTG each epoch; at 9600 baud the burst spans
     ~0.2 s, so the position (GGA) arrives ~80 ms before the velocity (RMC, then
     VTG).  Using each sentence as it came applied last epoch's velocity with this
-    epoch's position (1 s stale in flight).  Here a valid GGA opens an epoch, the RMC
-    of the same UTC time and the VTG that follows join it, and the epoch is handed out
-    as one fix ``(X, Y, Z, Xd, Yd)`` when its VTG comes, when the next GGA comes, or
-    ``hold`` seconds after its GGA, whichever is first.
+    epoch's position (1 s stale in flight).  Here an epoch is opened by its GGA, or by
+    its RMC when the GGA was lost (the RMC has the position too, without altitude);
+    the RMC of the same UTC time and the VTG that follows join it, and the epoch is
+    handed out as one fix ``(X, Y, Z, Xd, Yd)`` when its VTG comes, when the next
+    epoch opens, or ``hold`` seconds after it opened, whichever is first.  A VTG with
+    no epoch open (its GGA and RMC both lost) is handed out alone, as a velocity-only
+    fix (X, Y, Z NaN).  Z is NaN in a fix from an RMC.
+
+    **Why every sentence counts.**  At 1 % byte errors about half of the sentences
+    (70-75 bytes) are lost: GGAs alone gave a fix in about half the epochs, and HIL
+    flights coasted 3-4 s between fixes (docs/hardware.md).  GGA or RMC gives a
+    position in about three epochs in four, RMC or VTG a velocity in six in seven.
 
     **Cross-checks.**  NMEA's checksum is an XOR of the sentence's bytes: two bit
     errors in the same bit position of two bytes cancel, and the sentence passes with
@@ -185,11 +205,12 @@ class FixAssembler:
     written by the receiver with the same digits, so:
 
     * an epoch whose RMC position differs from its GGA's is dropped (``rejected``);
-    * with ``require_rmc``, an epoch without its RMC (lost to the line) is dropped
-      too: its position cannot be checked.  That leaves 0.04 % wrong (<= 0.1 m) but
-      halves the fixes at 1 % byte errors, and four HIL flights with it were all lost
-      to coasting (docs/hardware.md), so it is off by default: 0.25 % wrong remain,
-      GGAs whose RMC was lost;
+    * with ``require_rmc``, only epochs with both their GGA and their RMC are handed
+      out: every position is confirmed by a second sentence.  That leaves 0.04 % wrong
+      (<= 0.1 m) but keeps only a quarter of the epochs at 1 % byte errors, and four
+      HIL flights with it were all lost to coasting (docs/hardware.md), so it is off
+      by default; without it the positions of epochs that lost their GGA or their
+      RMC are unconfirmed (the estimator's innovation gate is then the only guard);
     * the velocity is the RMC's when the VTG agrees with it (or is lost), the VTG's
       when the RMC is lost (without ``require_rmc``), NaN when the two disagree.
 
@@ -198,9 +219,9 @@ class FixAssembler:
     origin : GeoOrigin
         Origin of {I} (ENU).
     hold : float
-        Longest an epoch waits for its VTG after its GGA [s] (of the caller's clock).
+        Longest an epoch waits for its VTG after it opened [s] (of the caller's clock).
     require_rmc : bool
-        Hand out only positions confirmed by the epoch's RMC (above).
+        Hand out only epochs whose GGA position its RMC confirms (above).
     """
 
     def __init__(self, origin: GeoOrigin | None = None, hold: float = 0.3,
@@ -213,6 +234,8 @@ class FixAssembler:
         self._pending: _Epoch | None = None
         self.fixes = 0  #: fixes handed out
         self.without_velocity = 0  #: of which without velocity
+        self.without_position = 0  #: of which velocity-only (a VTG alone)
+        self.from_rmc = 0  #: of which with the RMC's position (the GGA lost)
         self.rejected = 0  #: epochs dropped by the cross-checks (position not confirmed)
         self.velocity_mismatch = 0  #: fixes handed out without velocity: RMC != VTG
 
@@ -220,7 +243,7 @@ class FixAssembler:
         ep, self._pending = self._pending, None
         if ep is None:
             return None
-        if ep.mismatch or (self.require_rmc and ep.rmc is None):
+        if ep.mismatch or (self.require_rmc and not (ep.from_gga and ep.rmc is not None)):
             self.rejected += 1
             return None
         vel = ep.rmc if ep.rmc is not None else ep.vtg
@@ -231,6 +254,8 @@ class FixAssembler:
             vel = np.full(2, np.nan)
             self.velocity_mismatch += 1
         self.fixes += 1
+        if not ep.from_gga:
+            self.from_rmc += 1
         if not np.all(np.isfinite(vel)):
             self.without_velocity += 1
         return np.concatenate([ep.position, vel])
@@ -245,16 +270,31 @@ class FixAssembler:
             pos = fix_from_gga(msg, self.origin)
             if np.all(np.isfinite(pos)):
                 self._pending = _Epoch(msg.time, t, pos, msg.lat, msg.lon)
-        elif ep is not None and mid == "RMC" and msg.time == ep.utc and ep.rmc is None:
-            ep.rmc = velocity_from_rmc(msg)
-            ep.mismatch = msg.lat != ep.lat or msg.lon != ep.lon
-        elif ep is not None and mid == "VTG":
-            ep.vtg = velocity_from_vtg(msg)
-            out = self._emit()
+        elif mid == "RMC":
+            if ep is not None and msg.time == ep.utc and ep.rmc is None:
+                ep.rmc = velocity_from_rmc(msg)
+                ep.mismatch = msg.lat != ep.lat or msg.lon != ep.lon
+            elif ep is None or msg.time != ep.utc:
+                # the GGA of this epoch was lost: the RMC opens it
+                out = self._emit()
+                pos = position_from_rmc(msg, self.origin)
+                if np.all(np.isfinite(pos[:2])):
+                    self._pending = _Epoch(msg.time, t, pos, msg.lat, msg.lon,
+                                           rmc=velocity_from_rmc(msg), from_gga=False)
+        elif mid == "VTG":
+            if ep is not None:
+                ep.vtg = velocity_from_vtg(msg)
+                out = self._emit()
+            elif not self.require_rmc:
+                vel = velocity_from_vtg(msg)
+                if np.all(np.isfinite(vel)):
+                    self.fixes += 1
+                    self.without_position += 1
+                    out = np.concatenate([np.full(3, np.nan), vel])
         return out
 
     def poll(self, t: float) -> np.ndarray | None:
-        """The waiting epoch once ``hold`` has passed since its GGA (its VTG was lost)."""
+        """The waiting epoch once ``hold`` has passed since it opened (its VTG was lost)."""
         if self._pending is not None and t - self._pending.t > self.hold:
             return self._emit()
         return None
@@ -272,6 +312,7 @@ class _Epoch:
     rmc: np.ndarray | None = None
     vtg: np.ndarray | None = None
     mismatch: bool = False
+    from_gga: bool = True  #: opened by its GGA (False: by its RMC, the GGA lost)
 
 
 class NmeaDecoder(FrameScanner):
