@@ -290,6 +290,12 @@ def hil_cmd(
         res.write_files(staging, plots=False)
         sj = staging / "summary.json"
         s = json.loads(sj.read_text())
+        # the flight software's estimate against the plant's truth (the plant runs no
+        # estimator: its devices measure it)
+        s["estimator"] = sc.estimator
+        s["estimation"] = rep.estimation_errors(res.columns)
+        s["sensor_seed"] = seed
+        s["sensor_readings"] = {"imu": rep.cycles - rep.imu_timeouts, "gps": rep.gps_fixes}
         s["links"] = links
         s["late_cycles"] = late
         s["failsafe"] = None if failsafe is None else failsafe.cause

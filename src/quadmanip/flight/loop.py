@@ -138,6 +138,27 @@ class FlightReport:
         rep.gps_log = [tuple(r) for r in gl.tolist()]
         return rep
 
+    def estimation_errors(self, truth: dict[str, np.ndarray]) -> dict:
+        """summary.json's ``estimation`` block for this flight: :attr:`x_hat` taken at the
+        times of ``truth`` (a plant's :meth:`~quadmanip.sim.SimResult.columns`; linear
+        interpolation between the flight's cycles, samples outside them left out) against
+        it (:func:`quadmanip.sim.summary.estimation_errors`)."""
+        from ..sim.columns import EST_NAMES
+        from ..sim.summary import estimation_errors
+        from ..state import NQ, NX
+
+        t = np.asarray(truth["t"], dtype=float)
+        xh = np.asarray(self.x_hat, dtype=float).reshape(-1, 1 + NX)
+        n_est = len(EST_NAMES) // 2  # the first entries of q, then of v
+        keep = ((t >= xh[0, 0]) & (t <= xh[-1, 0]) if xh.shape[0] >= 2
+                else np.zeros(t.size, dtype=bool))
+        cols = {k: np.asarray(v)[keep] for k, v in truth.items()}
+        for i, name in enumerate(EST_NAMES):
+            j = 1 + (i if i < n_est else NQ + i - n_est)
+            cols[name] = (np.interp(cols["t"], xh[:, 0], xh[:, j]) if xh.shape[0] >= 2
+                          else np.zeros(0))
+        return estimation_errors(cols)
+
     def timing_summary(self) -> dict[str, dict[str, float]]:
         """Median, 95th percentile and worst [ms] of each :attr:`timing` column."""
         a = np.array(self.timing, dtype=np.float64).reshape(-1, 3) * 1e3

@@ -124,6 +124,7 @@ class StepPlant(_ClockedPlant):
                  preflight: float = 0.0, clock: Callable[[], float] = time.monotonic) -> None:
         from ..allocation import rotor_wrench
         from ..sim.engine import Engine
+        from ..sim.envelope import lost_radius
 
         if scenario.is_rig:
             raise InputError(f"scenario {scenario.name!r}: a rig has no arm or ESC link; "
@@ -135,7 +136,14 @@ class StepPlant(_ClockedPlant):
         # as the simulator's own preflight does (Scenario.sensors.preflight)
         super().__init__(time_scale, clock, -float(preflight))
         self._started = False
-        self.engine = Engine(scenario, external=True)
+        # the plant is the truth the devices measure (their own sensor models): its engine
+        # runs no sensors or estimator of its own (before, it ran the scenario's, unused:
+        # its estimate was nobody's, yet summary.json reported its errors), and keeps the
+        # envelope of a flight on estimates
+        self.engine = Engine(scenario.model_copy(update={
+            "estimator": "none",
+            "sim": scenario.sim.model_copy(update={"lost_radius": lost_radius(
+                scenario.sim.lost_radius, scenario.estimator)})}), external=True)
         self.params = self.engine.params
         self._rotor_wrench = rotor_wrench
         self._rotor_model = scenario.sim.rotor_model
