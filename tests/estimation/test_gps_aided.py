@@ -92,6 +92,25 @@ def test_filter_recovers_from_a_gps_jump(flight):
     assert np.sqrt(np.mean(err**2)) < 2.0  # it follows the new solution
 
 
+def test_a_fix_without_position_applies_its_velocity(flight):
+    """Three fixes in four lose their position (receiver epochs whose GGA and RMC were
+    lost on the line: their VTG alone, docs/hardware.md): their velocity is applied,
+    and the estimate is better than with those fixes lost whole."""
+    t, q, v, _, aided = flight
+    lost = np.arange(aided.t_gps.size) % 4 != 0
+    v_only = aided.gps.copy()
+    v_only[lost] = np.nan
+    lost_vel = aided.gps_vel.copy()
+    lost_vel[lost] = np.nan
+    with_v = run_estimator(dataclasses.replace(aided, gps=v_only), 100.0)
+    whole = run_estimator(dataclasses.replace(aided, gps=v_only, gps_vel=lost_vel), 100.0)
+    for k in (IX, IY):
+        # measured: velocity 0.13 / 0.19 m/s against 0.28 / 0.32 m/s, position 0.83 /
+        # 0.45 m against 1.49 / 1.11 m
+        assert _rms(with_v, t, v, k, col=XV + k) < 0.75 * _rms(whole, t, v, k, col=XV + k)
+        assert _rms(with_v, t, q, k) < 0.75 * _rms(whole, t, q, k)
+
+
 def test_output_estimate_does_not_step_at_the_fixes(flight):
     t, _, _, _, aided = flight
     smooth = run_estimator(aided, t_ctrl=np.arange(0.0, 80.0, 0.002))

@@ -207,10 +207,12 @@ class FixAssembler:
     * an epoch whose RMC position differs from its GGA's is dropped (``rejected``);
     * with ``require_rmc``, only epochs with both their GGA and their RMC are handed
       out: every position is confirmed by a second sentence.  That leaves 0.04 % wrong
-      (<= 0.1 m) but keeps only a quarter of the epochs at 1 % byte errors, and four
-      HIL flights with it were all lost to coasting (docs/hardware.md), so it is off
-      by default; without it the positions of epochs that lost their GGA or their
-      RMC are unconfirmed (the estimator's innovation gate is then the only guard);
+      (<= 0.1 m) but keeps 0.23 fixes per epoch at 1 % byte errors, and four HIL
+      flights with it were all lost to coasting (docs/hardware.md), so it is off by
+      default.  Without it: 0.91 fixes per epoch, 0.28 % of them wrong (20,000
+      bursts; 0.25 % of 0.5 per epoch when only GGAs opened epochs): the positions of
+      epochs that lost their GGA or their RMC are unconfirmed, and the estimator's
+      innovation gate is then the only guard;
     * the velocity is the RMC's when the VTG agrees with it (or is lost), the VTG's
       when the RMC is lost (without ``require_rmc``), NaN when the two disagree.
 
