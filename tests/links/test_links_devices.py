@@ -266,3 +266,28 @@ def test_gps_reports_from_negative_plant_time_and_pairs_position_with_velocity()
     assert alone is not None and np.all(np.isnan(alone[3:])) and np.all(np.isfinite(alone[:3]))
     assert (asm.fixes, asm.without_velocity) == (2, 0)
     assert (loose.fixes, loose.without_velocity) == (2, 1)
+
+
+def test_warm_up_leaves_the_devices_readings_unchanged(tilted_plant):
+    """``start`` warms the kernels the serving thread calls (a cold numba cache made
+    the first ``hil`` time out) on scratch copies: the readings and the noise streams
+    are those of a device that was not warmed up."""
+    def readings(warm: bool):
+        board = MultiWiiBoard(tilted_plant, rng=np.random.default_rng(5))
+        gps = GpsDevice(tilted_plant, rng=np.random.default_rng(6))
+        try:
+            if warm:
+                board.warm_up()
+                gps.warm_up()
+            tr = tilted_plant.truth()
+            imu = [s.sample(tr.t, tr.q, tr.v, tr.v_dot)
+                   for s in (board.gyro, board.accel, board.mag, board.baro)]
+            return imu, gps._tick(0.0), gps._tick(1.0)
+        finally:
+            board.close()
+            gps.close()
+
+    cold, warm = readings(False), readings(True)
+    for a, b in zip(cold[0], warm[0], strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert cold[1:] == warm[1:]

@@ -41,7 +41,7 @@ from ..errors import InputError
 from ..sensors import Accelerometer, Barometer, Gps, Gyro, Magnetometer, SensorSuite
 from ..sensors.models import gps_delayed, gps_push, gps_state
 from ..sensors.specs import THESIS_LOOP_DT, GpsSpec
-from ..state import IPHI, IPSI, ITHETA, IX, IY, IZ
+from ..state import IPHI, IPSI, ITHETA, IX, IY, IZ, NQ, NV
 from .line import GPS_BAUD, Line, LineSpec
 from .msp import (
     ERROR,
@@ -109,8 +109,16 @@ class VirtualDevice:
 
     # ------------------------------------------------------------------ lifecycle
     def start(self) -> VirtualDevice:
+        self.warm_up()
         self._thread.start()
         return self
+
+    def warm_up(self) -> None:
+        """Load the compiled kernels the device's thread calls (seconds each on a cold
+        numba cache), on scratch copies, before it serves: compiled on the first
+        request instead, the board answered nothing for seconds and the first ``hil``
+        after an install or an edit ended in the sensor-timeout failsafe 0.25 s into
+        its preflight."""
 
     def close(self) -> None:
         """Stop serving and close the pty (a connected client sees the port vanish)."""
@@ -216,6 +224,12 @@ class MultiWiiBoard(VirtualDevice):
         self.rc_us: tuple[int, ...] = SetRawRc().pulses_us
         self.motors_us: tuple[int, ...] = (0,) * 8
         self.last_imu: RawImu | None = None  #: the last IMU reading sent (SI)
+
+    def warm_up(self) -> None:
+        scratch = np.random.default_rng(0)
+        q, v = np.zeros(NQ), np.zeros(NV)
+        for sensor in (self.gyro, self.accel, self.mag, self.baro):
+            type(sensor)(sensor.spec, rng=scratch).sample(0.0, q, v, v)
 
     def _handle(self, data: bytes, t: float) -> bytes:
         return b"".join(self._reply(f) for f in self.decoder.feed(data))
@@ -337,6 +351,16 @@ class GpsDevice(VirtualDevice):
         self._next_fix = -math.inf
         self._outage_until = -math.inf
         self.fixes_sent = 0
+
+    def warm_up(self) -> None:
+        q, v = np.zeros(NQ), np.zeros(NV)
+        gps = Gps(self.gps.spec, rng=np.random.default_rng(0), push_dt=self._push_dt)
+        gps.observe(0.0, q)
+        pos = gps.sample(0.0, q, v, v)
+        line = gps_state(self.model_latency, self._push_dt)
+        gps_push(line, 0.0, v)
+        gps_delayed(line, 0.0, np.zeros(3))
+        encode_fix(GpsFix(self.utc0, np.nan_to_num(pos), np.zeros(2)), self.origin)
 
     def outage(self, t_until: float) -> None:
         """Report no fix (GGA quality 0, RMC status V) until plant time ``t_until``."""
