@@ -283,3 +283,22 @@ def test_every_sensor_model_implements_the_protocol():
         np.testing.assert_array_equal(ya, yb)  # reproducible by seed
         with pytest.raises(InputError):
             a.sample(0.0, q[:3], v, vd)
+
+
+def test_sample_refuses_a_non_finite_state_and_takes_a_large_finite_one():
+    """NaN or inf anywhere in the state is refused naming the argument; large finite
+    entries (whose sum overflows) are not."""
+    from quadmanip.errors import InputError
+    from quadmanip.sensors import Gyro
+    from quadmanip.state import NQ, NV
+
+    gyro = Gyro(rng=np.random.default_rng(0))
+    q, v = np.zeros(NQ), np.zeros(NV)
+    for name, bad in (("q", q.copy()), ("v", v.copy()), ("v_dot", v.copy())):
+        bad[2] = np.nan if name != "v" else -np.inf
+        args = {"q": q, "v": v, "v_dot": v} | {name: bad}
+        with pytest.raises(InputError, match=f"^{name}: contains NaN or inf"):
+            gyro.sample(0.0, args["q"], args["v"], args["v_dot"])
+    big = np.zeros(NV)
+    big[6:] = 1.7e308  # joint rates: the gyro reads the body's; the sum overflows
+    assert np.all(np.isfinite(gyro.sample(0.0, q, big, v)))
