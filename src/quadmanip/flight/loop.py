@@ -71,6 +71,15 @@ class FlightPorts:
     gps_baud: int = 9600
 
 
+#: The sensor reads of a cycle end this fraction of the period after its start: the
+#: rest is the compute budget.  0.7 left 0.54 ms of the 1.8 ms period, under the
+#: compute's p99 in real-time HIL flights on the 2-core machine (0.39-0.68 ms, p99.9
+#: 0.6-1.7 ms; 8 clean flights, docs/hardware.md), so a reply later than 1.26 ms made
+#: the cycle late; 0.6 leaves 0.72 ms (>= every flight's p99) and a reply later than
+#: 1.08 ms is held over to the next cycle instead.
+READ_DEADLINE = 0.6
+
+
 @dataclass
 class FlightReport:
     """What a flight did: cycles, late cycles, failsafe cause (None: completed)."""
@@ -564,12 +573,12 @@ class FlightSoftware:
                     take(_read_now(fc_fd), False)
                     _write_all(fc_fd, imu_req + (alt_req if want_baro else b""), period)
                     cyc["imu"], cyc["alt"] = None, not want_baro
-                    # a reply lost to a line error is waited for until 0.7 of the period
-                    # (a reply takes 0.5 ms at 1 Mbaud), then the cycle holds the last
-                    # reading: waiting two periods made every lost reply a late cycle
-                    # (29 % late at 1 % byte errors); only sensor_timeout without any is
-                    # fatal
-                    deadline = start + 0.7 * period
+                    # a reply lost to a line error (or late) is waited for until
+                    # READ_DEADLINE of the period, then the cycle holds the last reading
+                    # (a reply that comes later is taken at the next cycle's start):
+                    # waiting two periods made every lost reply a late cycle (29 % late
+                    # at 1 % byte errors); only sensor_timeout without any is fatal
+                    deadline = start + READ_DEADLINE * period
                     while cyc["imu"] is None or not cyc["alt"]:
                         left = deadline - time.monotonic()
                         if left <= 0:
