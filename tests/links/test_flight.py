@@ -76,6 +76,15 @@ def test_hil_pulled_servo_port_lands_on_the_pad_and_exits_4(tmp_path, capsys):
     assert "servo" in s["failsafe"] and s["links"]["fc"]["frames"] > 0
     # landed: the pad stopped the descent (or the flight ended while still landing)
     assert "landed" in s["failsafe"] or "still landing" in s["failsafe"]
+    # the estimation block is the flight software's estimate against the plant's truth
+    # (the plant runs no estimator): its attitude error is that of a DCM, not zero
+    assert s["estimator"] == "dcm"
+    assert 0.0 < s["estimation"]["attitude"]["rms"] < 0.2
+    gps = np.genfromtxt(out / "flight_gps.csv", delimiter=",", names=True)
+    assert gps.dtype.names == ("t", "X", "Y", "Xd", "Yd", "applied")
+    assert gps.size >= 2 and np.all((gps["applied"] >= 0) & (gps["applied"] <= 15))
+    est = np.genfromtxt(out / "flight_estimates.csv", delimiter=",", names=True)
+    assert est.dtype.names[:3] == ("t", "X_est", "Y_est") and est.size > 100
 
 
 def test_sensor_gate_rejects_what_the_xor_checksum_lets_through():
