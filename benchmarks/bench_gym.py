@@ -24,7 +24,7 @@ of the engine's control sample of the same vehicles (no observation, reward, res
 Python): what no environment step on this engine can go below.
 
     nice python benchmarks/bench_gym.py [--sizes 1 64 1024] [--steps 2000] [--burn 0]
-                                        [--floors]
+                                        [--repeat 3] [--floors]
 """
 
 from __future__ import annotations
@@ -79,19 +79,29 @@ def _engine_floor(pk, rk, ck, bundles, cmds, k, x0, mem0):
             mem[:] = mem0
 
 
+#: Timed windows per measurement (``--repeat``): the median is reported.  One window of
+#: 200 steps at 64 envs (~0.1 s) varied by 1.5x between two runs of the same build
+#: (2026-12-24: make_vec serial 181k then 109k env-steps/s).
+REPEAT = [3]
+
+
 def _timed(step: Callable[[np.ndarray], int], acts: np.ndarray, burn: int = 0
            ) -> tuple[float, float, int]:
-    """(env-steps per wall s, per CPU s, episodes ended) of ``step`` over ``acts``
-    after ``1 + burn`` untimed steps (warm: compilation, first-call paths)."""
+    """(env-steps per wall s, per CPU s: the medians over :data:`REPEAT` windows of
+    ``acts``; episodes ended per window) of ``step`` after ``1 + burn`` untimed steps
+    (warm: compilation, first-call paths)."""
     n = acts.shape[1] if acts.ndim == 3 else 1
     for j in range(1 + burn):
         step(acts[j % len(acts)])
     ends = 0
-    w, c = time.perf_counter(), time.process_time()
-    for a in acts:
-        ends += step(a)
-    w, c = time.perf_counter() - w, time.process_time() - c
-    return n * len(acts) / w, n * len(acts) / c, ends
+    walls, cpus = [], []
+    for _ in range(REPEAT[0]):
+        w, c = time.perf_counter(), time.process_time()
+        for a in acts:
+            ends += step(a)
+        walls.append(n * len(acts) / (time.perf_counter() - w))
+        cpus.append(n * len(acts) / (time.process_time() - c))
+    return float(np.median(walls)), float(np.median(cpus)), round(ends / REPEAT[0])
 
 
 def _ours_env(steps: int, summary: bool, burn: int) -> tuple[float, float, int]:
@@ -220,6 +230,8 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=2000,
                     help="steps of each env at 1 env (fewer at larger sizes: n * steps "
                          "~ 64 * steps / 4, at least 200)")
+    ap.add_argument("--repeat", type=int, default=3,
+                    help="timed windows per measurement; the median is printed")
     ap.add_argument("--burn", type=int, default=0,
                     help="untimed steps of every env before the timed ones (both sides)")
     ap.add_argument("--info-summary", action="store_true",
@@ -229,6 +241,7 @@ def main() -> None:
                          "vehicles (no observation, reward, reset or Python): the floor")
     args = ap.parse_args()
     summ, burn = args.info_summary, args.burn
+    REPEAT[0] = max(1, args.repeat)
     try:
         import numba
         import torch
@@ -239,7 +252,8 @@ def main() -> None:
                          ) from None
     print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs; numba threads "
           f"{numba.get_num_threads()}; ours with info_summary={summ}; burn-in {burn} "
-          "steps; env-steps per wall second (per CPU second, episodes ended)")
+          f"steps; env-steps per wall second (per CPU second, episodes ended per window), "
+          f"median of {REPEAT[0]} windows")
     env = _ours_env(args.steps, summ, burn)
     print(f"quadmanip Env (1 env)  {_fmt(env, 1, args.steps)}  "
           f"({env[0] * DT_OURS:.1f} sim-s/s)")
