@@ -6,6 +6,7 @@ sentences out of the estimator (measured with 20,000 bursts in the class docstri
 from __future__ import annotations
 
 import datetime as dt
+import functools
 
 import numpy as np
 import pytest
@@ -22,6 +23,7 @@ from quadmanip.links.nmea import (  # noqa: E402
 )
 
 
+@functools.cache  # the three tests below share two runs (~2 s each)
 def _fly(require_rmc: bool, n: int = 3000) -> tuple[int, list[tuple[float, float]]]:
     """Fixes handed out and (position, velocity) errors of the wrong ones, for ``n``
     bursts of random fixes through a 9600-baud line with 1 % byte errors."""
@@ -48,14 +50,14 @@ def _fly(require_rmc: bool, n: int = 3000) -> tuple[int, list[tuple[float, float
 
 
 def test_cross_checked_fixes_keep_corrupted_sentences_out():
-    got, wrong = _fly(require_rmc=True)
+    got, wrong = _fly(True, 3000)
     assert got > 500  # about a quarter of the epochs survive 1 % byte errors whole
     assert all(p <= 0.2 and v <= 0.2 for p, v in wrong), wrong
 
 
 def test_without_the_rmc_check_wrong_fixes_get_through():
     """What the check is for: unconfirmed GGAs (RMC lost) carry wrong digits."""
-    got, wrong = _fly(require_rmc=False)
+    got, wrong = _fly(False, 3000)
     assert got > 1000
     assert any(p > 0.5 for p, _ in wrong), wrong
 
@@ -104,7 +106,7 @@ def test_fixes_per_epoch_at_one_percent_byte_errors():
     """Every sentence counts: GGA or RMC gives a position in ~3 epochs of 4 (GGA alone:
     ~1 in 2), RMC or VTG a velocity in ~6 of 7; require_rmc keeps ~1 in 4."""
     n = 3000
-    got, _ = _fly(require_rmc=False, n=n)
-    strict, _ = _fly(require_rmc=True, n=n)
+    got, _ = _fly(False, n)
+    strict, _ = _fly(True, n)
     assert 0.80 * n < got  # positions (~0.73 n) + velocity-only fixes (~0.11 n)
     assert 0.18 * n < strict < 0.32 * n
