@@ -21,6 +21,7 @@ pytest.importorskip("pynmeagps", reason="the GPS port needs pynmeagps ([hw] extr
      "--controller"),
     (["hil", "--time-scale", "0"], "--time-scale"),
     (["hil", "--pull-port", "xbee", "1"], "--pull-port"),
+    (["hil", "--telemetry", "/nonexistent/ttyXBEE"], "--telemetry"),
     (["hil", "rig_roll"], "rig"),
 ])
 def test_flight_bad_input(args, field, capsys):
@@ -63,11 +64,40 @@ def test_hil_pulled_servo_port_lands_on_the_pad_and_exits_4(tmp_path, capsys):
     flies the vehicle down onto the plant's pad (IMU and board still there), logs the
     cause on one line and exits 4, no traceback; the run folder is written."""
     import json
+    import os
+    import tty
+
+    from quadmanip.links.telemetry import T_STATE, StateSample, TelemetryDecoder
 
     out = tmp_path / "run"
-    rc = main(["hil", "thesis_dcm", "--duration", "5", "--preflight", "1", "--time-scale",
-               "0.5", "--pull-port", "servo", "1.0", "--out", str(out)])
+    # the telemetry port (--telemetry): a pty drained meanwhile, as `ground` would
+    master, slave = os.openpty()
+    tty.setraw(slave)
+    got = bytearray()
+    done = threading.Event()
+
+    def drain():
+        import select
+        while not done.is_set():
+            if select.select([master], [], [], 0.05)[0]:
+                got.extend(os.read(master, 65536))
+
+    th = threading.Thread(target=drain, daemon=True)
+    th.start()
+    try:
+        rc = main(["hil", "thesis_dcm", "--duration", "5", "--preflight", "1", "--time-scale",
+                   "0.5", "--pull-port", "servo", "1.0", "--telemetry", os.ttyname(slave),
+                   "--out", str(out)])
+    finally:
+        done.set()
+        th.join()
+        os.close(master)
+        os.close(slave)
     err = capsys.readouterr().err
+    states = [StateSample.from_payload(f.payload)
+              for f in TelemetryDecoder().feed(bytes(got)) if f.type == T_STATE]
+    assert len(states) > 20  # a state frame every 10 cycles of the flight
+    assert all(np.isfinite(s.q).all() for s in states)
     assert rc == 4, err
     assert "Traceback" not in err
     line = [x for x in err.splitlines() if x.startswith("FAILSAFE")]

@@ -157,6 +157,9 @@ def hil_cmd(
         help="where the flight software runs: 'process' (its own interpreter, `fly "
              "--sync`: no GIL shared with the plant and the devices) or 'thread' (in "
              "this process)")] = "process",
+    telemetry: Annotated[str | None, typer.Option(
+        help="the flight software's telemetry port (an XBee's, a pty's; 115200 baud, "
+             "`quadmanip ground --port` on the other end)")] = None,
 ) -> None:
     """Hardware in the loop: the virtual devices on the simulator stepping in real time,
     and the flight software flying against them over the pseudo-terminals."""
@@ -191,6 +194,9 @@ def hil_cmd(
     except ValidationError as exc:
         raise InputError(f"--byte-error-rate = {byte_error_rate}: "
                          f"{exc.errors()[0]['msg']}") from None
+    if telemetry is not None and not Path(telemetry).exists():
+        raise InputError(f"--telemetry {telemetry!r}: no such port (a serial device or "
+                         "pty path)")
     if pull_port is not None and pull_port[0] not in ("fc", "servo", "gps"):
         raise InputError(f"--pull-port {pull_port[0]!r}: allowed kinds are fc, servo, gps")
     out_dir = check_output(out if out is not None else Path("runs") / f"{sc.name}-hil",
@@ -230,7 +236,8 @@ def hil_cmd(
                     suite=sc.sensors.suite()) as rig, \
             tempfile.TemporaryDirectory(prefix="quadmanip-hil-") as tmp:
         p = rig.paths
-        ports = FlightPorts(p["fc"], p["servo"], p["gps"], baud=lines.fc.baud)
+        ports = FlightPorts(p["fc"], p["servo"], p["gps"], telemetry=telemetry,
+                            baud=lines.fc.baud)
         for kind, path in p.items():
             sys.stdout.write(f"{kind} {path}\n")
         sys.stdout.flush()
