@@ -16,7 +16,6 @@ from .._validate import scalar
 from ..control import CONTROLLERS
 from ..errors import InputError
 from ..sim import BUILTIN_SCENARIOS
-from ..state import Q_NAMES, V_NAMES
 
 err = Console(stderr=True, soft_wrap=True)
 
@@ -291,7 +290,7 @@ def hil_cmd(
             # flight process (its whole life, the loading included)
             "cpu_s": {"hil": cpu1[0] - cpu0[0][0] if cpu0 else 0.0,
                       "flight_process": cpu1[1] - cpu0[0][1] if cpu0 else 0.0}}
-    xh = np.array(rep.x_hat) if rep.x_hat else np.zeros((0, 17))
+    xh = rep.x_hat_array()
     with atomic_folder(out_dir, what="--out",
                        record=res.provenance(command="hil")) as staging:
         res.write_files(staging, plots=False)
@@ -309,8 +308,7 @@ def hil_cmd(
         s["flight_process"] = flight_process
         sj.write_text(json.dumps(s, indent=2))
         np.savetxt(staging / "flight_estimates.csv", xh, delimiter=",",
-                   header="t," + ",".join(f"{n}_est" for n in Q_NAMES + V_NAMES),
-                   comments="")
+                   header=",".join(rep.X_HAT_COLUMNS), comments="")
         # per GPS fix: what the estimator was handed and which updates it applied
         np.savetxt(staging / "flight_gps.csv",
                    np.array(rep.gps_log, dtype=np.float64).reshape(

@@ -45,6 +45,7 @@ from typing import ClassVar
 import numpy as np
 
 from ..errors import InputError
+from ..state import Q_NAMES, V_NAMES
 
 __all__ = ["FlightFailsafe", "FlightPorts", "FlightReport", "FlightSoftware", "Landing",
            "SensorGate"]
@@ -106,8 +107,15 @@ class FlightReport:
     #: refused by the innovation gate)
     gps_log: list[tuple[float, ...]] = field(default_factory=list, repr=False)
 
+    #: the columns of :attr:`x_hat` (a cycle's time, then the estimate: q, then v)
+    X_HAT_COLUMNS: ClassVar[tuple[str, ...]] = ("t",) + tuple(
+        f"{n}_est" for n in Q_NAMES + V_NAMES)
     #: the columns of :attr:`gps_log`
     GPS_LOG_COLUMNS: ClassVar[tuple[str, ...]] = ("t", "X", "Y", "Xd", "Yd", "applied")
+
+    def x_hat_array(self) -> np.ndarray:
+        """:attr:`x_hat` as one array (cycles, :attr:`X_HAT_COLUMNS`)."""
+        return np.array(self.x_hat, dtype=np.float64).reshape(-1, len(self.X_HAT_COLUMNS))
 
     @property
     def late_fraction(self) -> float:
@@ -126,8 +134,7 @@ class FlightReport:
         from ..atomic import atomic_file
 
         meta = json.dumps({k: getattr(self, k) for k in self._SCALARS})
-        xh = (np.array(self.x_hat, dtype=np.float64) if self.x_hat
-              else np.zeros((0, 17)))
+        xh = self.x_hat_array()
         tm = np.array(self.timing, dtype=np.float64).reshape(-1, 3)
         gl = np.array(self.gps_log, dtype=np.float64).reshape(-1, len(self.GPS_LOG_COLUMNS))
         with atomic_file(path, "wb", what="--report") as fh:
@@ -154,18 +161,15 @@ class FlightReport:
         it (:func:`quadmanip.sim.summary.estimation_errors`)."""
         from ..sim.columns import EST_NAMES
         from ..sim.summary import estimation_errors
-        from ..state import NQ, NX
 
         t = np.asarray(truth["t"], dtype=float)
-        xh = np.asarray(self.x_hat, dtype=float).reshape(-1, 1 + NX)
-        n_est = len(EST_NAMES) // 2  # the first entries of q, then of v
-        keep = ((t >= xh[0, 0]) & (t <= xh[-1, 0]) if xh.shape[0] >= 2
-                else np.zeros(t.size, dtype=bool))
+        xh = self.x_hat_array()
+        if xh.shape[0] < 2:  # nothing to interpolate: no samples
+            xh = np.full((2, xh.shape[1]), np.nan)
+        keep = (t >= xh[0, 0]) & (t <= xh[-1, 0])
         cols = {k: np.asarray(v)[keep] for k, v in truth.items()}
-        for i, name in enumerate(EST_NAMES):
-            j = 1 + (i if i < n_est else NQ + i - n_est)
-            cols[name] = (np.interp(cols["t"], xh[:, 0], xh[:, j]) if xh.shape[0] >= 2
-                          else np.zeros(0))
+        for name in EST_NAMES:  # the summary's estimate columns, a subset of x_hat's
+            cols[name] = np.interp(cols["t"], xh[:, 0], xh[:, self.X_HAT_COLUMNS.index(name)])
         return estimation_errors(cols)
 
     def timing_summary(self) -> dict[str, dict[str, float]]:
