@@ -469,7 +469,7 @@ NAN = math.nan
         w(f"K_{name[2:].upper()} = {i}")
     w('''
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def body_constants(p, mp):
     """Parameter-only quantities, once per call: link 2 with payload ``mp`` (Eqs.
     m2new, CGnew, I22new), rod inertias (Eq. Iii), ``1 / m_tot``, gravity, friction."""
@@ -487,7 +487,7 @@ def body_constants(p, mp):
             imt, p[P_G], p[P_B1], p[P_B2], p[P_IR])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def accel(k, x, tau):
     """Accelerations ``[Xdd, Ydd, Zdd, pdot, qdot, rdot, th1dd, th2dd]`` (8-tuple).
 
@@ -509,7 +509,7 @@ def accel(k, x, tau):
             r20 * ab0 + r21 * ab1 + r22 * ab2, nud3, nud4, nud5, nud6, nud7)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def xdot(k, x, u, obar):
     """Derivative of the state tuple ``x`` (16-tuple): ``[v_I, W omega_b, qd, accel]``.
 
@@ -529,7 +529,7 @@ def xdot(k, x, u, obar):
             a[0], a[1], a[2], a[3], a[4], a[5], a[6], a[7])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def rk4(k, x, u, obar, dt):
     """One classical RK4 step of :func:`xdot` (``u``, ``obar`` held), as a 16-tuple."""
     h2 = 0.5 * dt
@@ -546,7 +546,7 @@ def rk4(k, x, u, obar, dt):
         for i in range(16)) + ")")
     w('''
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def arm_terms(k, x):
     """Arm-only mass matrix and bias in ``nu`` (links 0, 1, 2 and payload; no quadrotor).
 

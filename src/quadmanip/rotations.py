@@ -46,7 +46,7 @@ __all__ = [
 
 
 # --------------------------------------------------------------------------- kernels
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
 def zyx_entries(phi: float, theta: float, psi: float):
     """The nine entries (row-major) of ``R_ib = Rz(psi) Ry(theta) Rx(phi)``: the one
     place the ZYX rotation is written (transpose of thesis Eq. rot_mat)."""
@@ -61,7 +61,7 @@ def zyx_entries(phi: float, theta: float, psi: float):
             -st, ct * sf, ct * cf)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def rot_zyx(phi: float, theta: float, psi: float, R: np.ndarray) -> None:
     """``R = R_ib = Rz(psi) Ry(theta) Rx(phi)`` (3, 3)."""
     e = zyx_entries(phi, theta, psi)
@@ -70,7 +70,7 @@ def rot_zyx(phi: float, theta: float, psi: float, R: np.ndarray) -> None:
     R[2, 0], R[2, 1], R[2, 2] = e[6], e[7], e[8]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def rot_zyx_batch(phi: np.ndarray, theta: np.ndarray, psi: np.ndarray,
                   out: np.ndarray) -> None:
     """``out[k] = rot_zyx(phi[k], theta[k], psi[k])``, ``out`` (n, 3, 3)."""
@@ -78,7 +78,7 @@ def rot_zyx_batch(phi: np.ndarray, theta: np.ndarray, psi: np.ndarray,
         rot_zyx(phi[k], theta[k], psi[k], out[k])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
 def to_body(phi: float, theta: float, psi: float, x: float, y: float, z: float):
     """``R_ib^T (x, y, z)``: an inertial vector in the body frame."""
     e = zyx_entries(phi, theta, psi)
@@ -87,7 +87,7 @@ def to_body(phi: float, theta: float, psi: float, x: float, y: float, z: float):
             e[2] * x + e[5] * y + e[8] * z)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
 def so3_exp_coefficients(th2: float):
     """``(a, b)`` of ``exp([w]x) = I + a [w]x + b [w]x^2`` for ``th2 = |w|^2`` (Rodrigues:
     ``a = sin th / th``, ``b = (1 - cos th) / th^2``; Taylor series below 1e-4 rad,
@@ -98,7 +98,7 @@ def so3_exp_coefficients(th2: float):
     return math.sin(th) / th, (1.0 - math.cos(th)) / th2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def so3_exp(theta_b: np.ndarray, out: np.ndarray) -> None:
     """Exponential map of SO(3): ``out = exp([theta_b]x)`` (Rodrigues), ``out`` (3, 3).
 
@@ -122,14 +122,14 @@ def so3_exp(theta_b: np.ndarray, out: np.ndarray) -> None:
     out[2, 2] = 1.0 + b * (wz * wz - th2)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def matrix_from_euler(phi: float, theta: float, psi: float, out: np.ndarray) -> None:
     """``out = R_ib = Rz(psi) Ry(theta) Rx(phi)`` (3, 3); transpose of thesis Eq. (rot_mat).
     (:func:`rot_zyx` under the estimation stage's name.)"""
     rot_zyx(phi, theta, psi, out)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def euler_from_matrix(R: np.ndarray, out: np.ndarray) -> None:
     """ZYX angles ``out = (phi, theta, psi)`` of ``R_ib``; theta in [-pi/2, pi/2].
 
@@ -150,7 +150,7 @@ def euler_from_matrix(R: np.ndarray, out: np.ndarray) -> None:
     out[1] = theta
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def quat_from_matrix(R: np.ndarray, out: np.ndarray) -> None:
     """Unit quaternion ``out = (w, x, y, z)`` of a rotation matrix (Shepperd), ``w >= 0``."""
     tr = R[0, 0] + R[1, 1] + R[2, 2]
@@ -187,7 +187,7 @@ def quat_from_matrix(R: np.ndarray, out: np.ndarray) -> None:
     out[3] = z / n
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def matrix_from_quat(q: np.ndarray, out: np.ndarray) -> None:
     """Rotation matrix ``out`` (3, 3) of a quaternion ``q = (w, x, y, z)`` (normalised here)."""
     n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
@@ -206,7 +206,7 @@ def matrix_from_quat(q: np.ndarray, out: np.ndarray) -> None:
     out[2, 2] = 1.0 - 2.0 * (x * x + y * y)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def quat_mul(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
     """Hamilton product ``out = a * b`` of (w, x, y, z) quaternions."""
     w = a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3]
@@ -219,7 +219,7 @@ def quat_mul(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
     out[3] = z
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def quat_conj(a: np.ndarray, out: np.ndarray) -> None:
     """Conjugate (the inverse of a unit quaternion)."""
     out[0] = a[0]

@@ -33,7 +33,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from .params.layout import N_ROTORS
-from .state import IPSI, ITH1, ITH2, IX, IY, IZ, NQ, NU, NV
+from .state import IPSI, ITH1, ITH2, IX, IY, IZ, NQ, NU, NV, NX
 
 __all__ = [
     "ACTUATION",
@@ -186,15 +186,25 @@ A_SIZE = ACTUATION.size
 #: plant's state and the controller's memory: the payload mass [kg] and the index of
 #: the next payload event, the actuation held over the last period (the
 #: accelerometer's reading at ``t`` is under it), the rotor speeds [rad/s] and their
-#: ``Omega_bar``.
+#: ``Omega_bar``.  Then the loop's scratch, rewritten every sample: the measurement,
+#: reference and command of the sample, the state derivative and the next state (here
+#: so that the loop allocates nothing and runs without numba's reference counting:
+#: ``quadmanip.sim._loop``).
 LOOP_MEMORY = chain("loop memory", [("payload", 1), ("next_event", 1), ("act", A_SIZE),
-                                    ("omega", N_ROTORS), ("omega_bar", 1)])
+                                    ("omega", N_ROTORS), ("omega_bar", 1),
+                                    ("meas", M_SIZE), ("ref", REF_SIZE), ("cmd", C_SIZE),
+                                    ("xdot", NX), ("xn", NX)])
 LM_PAYLOAD = LOOP_MEMORY.offset("payload")
 LM_NEXT_EVENT = LOOP_MEMORY.offset("next_event")
 LM_ACT = LOOP_MEMORY.offset("act")
 LM_U = LM_ACT + A_U
 LM_OMEGA = LOOP_MEMORY.offset("omega")
 LM_OMEGA_BAR = LOOP_MEMORY.offset("omega_bar")
+LM_MEAS = LOOP_MEMORY.offset("meas")
+LM_REF = LOOP_MEMORY.offset("ref")
+LM_CMD = LOOP_MEMORY.offset("cmd")
+LM_XDOT = LOOP_MEMORY.offset("xdot")
+LM_XN = LOOP_MEMORY.offset("xn")
 LM_SIZE = LOOP_MEMORY.size
 
 # ---------------------------------------------------------------- status codes

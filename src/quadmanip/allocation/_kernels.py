@@ -54,12 +54,12 @@ ROTOR_PWM = 1
 SPIN = (-1.0, 1.0, -1.0, 1.0)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
 def _r(p, j, field):
     return p[P_ROTOR0 + j * P_ROTOR_STRIDE + field]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def clip_pwm(p, j, u):
     """PWM of rotor ``j`` saturated to ``[pwm_min, pwm_max]``."""
     lo, hi = _r(p, j, R_PWM_MIN), _r(p, j, R_PWM_MAX)
@@ -70,34 +70,34 @@ def clip_pwm(p, j, u):
     return u
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def omega_sq_from_pwm(p, j, u):
     """``Omega_j^2 = a_j u + b_j`` [rad^2/s^2] (Eq. pwm_wi), PWM saturated, floored at 0."""
     w2 = _r(p, j, R_A) * clip_pwm(p, j, u) + _r(p, j, R_B)
     return w2 if w2 > 0.0 else 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def pwm_from_omega_sq(p, j, w2):
     """Inverse of :func:`omega_sq_from_pwm`: ``u = (Omega^2 - b) / a``, saturated."""
     return clip_pwm(p, j, (w2 - _r(p, j, R_B)) / _r(p, j, R_A))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def thrust_from_pwm_fit(p, j, u):
     """``F_j = c_j u + d_j`` [N] (Eq. F_j), PWM saturated, never negative."""
     f = _r(p, j, R_C) * clip_pwm(p, j, u) + _r(p, j, R_D)
     return f if f > 0.0 else 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def moment_from_pwm_fit(p, j, u):
     """``M_j = e_j u + h_j`` [N m] (Eq. M_j), PWM saturated, never negative."""
     m = _r(p, j, R_E) * clip_pwm(p, j, u) + _r(p, j, R_H)
     return m if m > 0.0 else 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def effectiveness_omega(p, E):
     """Effectiveness ``E`` (4, 4): ``[T, tau1, tau2, tau3] = E Omega^2`` (Eq. control_matrix).
 
@@ -118,7 +118,7 @@ def effectiveness_omega(p, E):
     E[2, 2] = d * _r(p, 2, R_KF)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def effectiveness_pwm(p, G, A):
     """``G`` (4, 4) and ``A`` (4,) of Eq. (pwm_controlsignal): ``U = G u + A``.
 
@@ -141,7 +141,7 @@ def effectiveness_pwm(p, G, A):
     A[3] = -_r(p, 0, R_H) + _r(p, 1, R_H) - _r(p, 2, R_H) + _r(p, 3, R_H)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def rotor_outputs(p, model, pwm, omega_out, wrench_out):
     """What the rotors produce at PWM ``pwm`` (4,): speeds ``omega_out`` (4,) [rad/s]
     and ``wrench_out`` (4,) = ``[T, tau1, tau2, tau3]`` (Eqs. thrust_sum, Ta1-Ta3).
@@ -173,7 +173,7 @@ def rotor_outputs(p, model, pwm, omega_out, wrench_out):
     wrench_out[3] = m_sum
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
 def _rotor_fm(p, model, j, pwm_j, omega_out):
     """Rotor ``j``'s thrust and drag moment at PWM ``pwm_j``; its speed into
     ``omega_out[j]``."""
@@ -184,13 +184,13 @@ def _rotor_fm(p, model, j, pwm_j, omega_out):
     return thrust_from_pwm_fit(p, j, pwm_j), moment_from_pwm_fit(p, j, pwm_j)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def omega_bar(omega):
     """``Omega_bar = Omega1 - Omega2 + Omega3 - Omega4`` [rad/s] (Eq. omega_bar)."""
     return omega[0] - omega[1] + omega[2] - omega[3]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def gyro_torque(p, omega, omega_b, out):
     """Rotor gyroscopic torque on the body (3,) [N m] at rotor speeds ``omega`` (4,):
     :func:`quadmanip.dynamics._kernels.rotor_gyro_torque` with ``Omega_bar`` of
@@ -198,7 +198,7 @@ def gyro_torque(p, omega, omega_b, out):
     rotor_gyro_torque(p, omega_bar(omega), omega_b, out)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=True)
 def allocate(p, model, Einv, G_pwm_inv, A_pwm, wrench, pwm_out, produced_out):
     """Map a commanded wrench to saturated PWM per rotor (:func:`allocate_into`, the
     rotor speeds discarded)."""
@@ -207,7 +207,7 @@ def allocate(p, model, Einv, G_pwm_inv, A_pwm, wrench, pwm_out, produced_out):
                          omega)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def allocate_into(p, model, Einv, G_pwm_inv, A_pwm, wrench, pwm_out, produced_out,
                   omega_out):
     """Map a commanded wrench ``[T, tau1, tau2, tau3]`` to saturated PWM per rotor.

@@ -121,7 +121,7 @@ class AttitudeGains(BaseModel):
         return c
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=True)
 def attitude_fbl_step(cp, cs, p, t, meas, ref, cmd):
     """One sample of Eqs. FBL_Ta1-FBL_uep: writes ``cmd`` (C_SIZE,).
 

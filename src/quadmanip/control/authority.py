@@ -203,7 +203,7 @@ def output_bound_limits(params: SystemParams) -> tuple[np.ndarray, np.ndarray]:
     return lo, hi
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, error_model="numpy", _nrt=False, nogil=True)
 def bound_runs(u, lo, hi, counts):
     """``counts[i] = (samples, longest run)`` of column ``i`` of ``u`` (m, len(LOOPS))
     finite and at its bound (:func:`output_bound_limits`): the one count behind

@@ -188,14 +188,14 @@ DFLC_GAIN_SETS: dict[str, dict[str, object]] = {
     "project": {}, "thesis": THESIS_DFLC_GAINS, "dcm": DFLC_DCM_GAINS}
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _flc(cp, loop, e, c, method, act_i, act_j, act_mu, work):
     """``K_u F(K_e e, K_c c)`` of DFLC loop ``loop``."""
     return cp[DF_KU + loop] * dflc_kernel(cp[DF_KE + loop] * e, cp[DF_KC + loop] * c, method,
                                           act_i, act_j, act_mu, work)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def xy_attitude_targets(cp, meas, ref, method, act_i, act_j, act_mu, work):
     """``(phi_d, theta_d)`` from ``FLC_y`` and ``FLC_x`` on the body-frame X/Y errors.
 
@@ -223,7 +223,7 @@ def xy_attitude_targets(cp, meas, ref, method, act_i, act_j, act_mu, work):
     return phi_d, theta_d
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def attitude_rate_targets(cs, i_prev, i_dot, phi_d, theta_d, dt, tau, started):
     """Filtered derivatives of ``phi_d``, ``theta_d`` kept in ``cs`` at ``i_prev``
     (two entries) and ``i_dot`` (two entries); no kick on the first sample."""
@@ -239,7 +239,7 @@ def attitude_rate_targets(cs, i_prev, i_dot, phi_d, theta_d, dt, tau, started):
     cs[i_prev + 1] = theta_d
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=True)
 def step_prologue(meas):
     """Scratch of the fuzzy kernels, ``q``, ``v`` views and the Euler rates, shared by the
     DFLC and FMRLC steps."""
@@ -254,7 +254,7 @@ def step_prologue(meas):
     return act_i, act_j, act_mu, work, q, v, eta_dot
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=True)
 def dflc_step(cp, cs, p, t, meas, ref, cmd):
     """One sample of the DFLC (see the module docstring)."""
     method = int(cp[DF_METHOD])

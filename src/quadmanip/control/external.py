@@ -18,7 +18,7 @@ from .base import CompiledController
 __all__ = ["ExternalController", "external_step"]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def external_step(cp, cs, p, t, meas, ref, cmd):
     """Copy the held external command ``cp`` (C_SIZE,) into ``cmd``."""
     for i in range(C_SIZE):

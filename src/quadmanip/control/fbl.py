@@ -135,12 +135,12 @@ class FBLGains(BaseModel):
         return c
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
 def _clamp(x, lo, hi):
     return lo if x < lo else (hi if x > hi else x)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def fbl_step(cp, cs, p, t, meas, ref, cmd):
     """One sample of the feedback-linearization PID (see the module docstring)."""
     dt = cp[FB_DT]

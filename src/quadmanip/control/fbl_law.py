@@ -18,7 +18,7 @@ from ..params.layout import P_IR, P_IX, P_IY, P_IZ
 __all__ = ["euler_torques"]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
 def euler_torques(p, eta_dot, obar, u_phi, u_theta, u_psi):
     """Body torques ``(tau1, tau2, tau3)`` [N m] of Eqs. FBL_Ta1-FBL_Ta3.
 

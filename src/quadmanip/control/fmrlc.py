@@ -283,7 +283,7 @@ class FMRLCGains(BaseModel):
         return c
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _adaptive_loop(cp, cs, loop, r, r_dot, y, y_dot, learn, method, act_i, act_j, act_mu,
                    work):
     """One adaptive loop; returns the actuator command ``u``."""
@@ -362,7 +362,7 @@ def _adaptive_loop(cp, cs, loop, r, r_dot, y, y_dot, learn, method, act_i, act_j
     return cp[b + FP_GU] * u
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=True)
 def fmrlc_step(cp, cs, p, t, meas, ref, cmd):
     """One sample of the FMRLC (see the module docstring)."""
     method = int(cp[FG_METHOD])

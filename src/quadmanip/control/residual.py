@@ -26,27 +26,27 @@ from .fmrlc import fmrlc_step
 __all__ = ["RESIDUAL_OF", "ResidualController", "residual_for"]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
 def _add_residual(cp, cmd):
     for i in range(NU):
         cmd[i] += cp[i]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def residual_fbl_step(cp, cs, p, t, meas, ref, cmd):
     """FBL's command plus the residual ``cp[:NU]``."""
     fbl_step(cp[NU:], cs, p, t, meas, ref, cmd)
     _add_residual(cp, cmd)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def residual_dflc_step(cp, cs, p, t, meas, ref, cmd):
     """DFLC's command plus the residual ``cp[:NU]``."""
     dflc_step(cp[NU:], cs, p, t, meas, ref, cmd)
     _add_residual(cp, cmd)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def residual_fmrlc_step(cp, cs, p, t, meas, ref, cmd):
     """FMRLC's command plus the residual ``cp[:NU]``."""
     fmrlc_step(cp[NU:], cs, p, t, meas, ref, cmd)

@@ -39,7 +39,7 @@ _KJ = SP_SIZE  # Kp1, Kd1, Kp2, Kd2
 _AT = _KJ + 4
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=True)
 def setpoint_step(cp, cs, p, t, meas, ref, cmd):
     """One sample towards the held set-points ``cp[:SP_SIZE]`` (module docstring)."""
     r = np.zeros(REF_SIZE)

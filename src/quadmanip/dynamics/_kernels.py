@@ -73,12 +73,12 @@ NBODY = 4
 ARM0 = 1
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
 def _cross(a0, a1, a2, b0, b1, b2):
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def link2_with_payload(m2: float, L2: float, mp: float) -> tuple[float, float, float]:
     """Link 2's mass, CoM distance from joint 2 and transverse inertia with payload ``mp``.
 
@@ -93,7 +93,7 @@ def link2_with_payload(m2: float, L2: float, mp: float) -> tuple[float, float, f
     return mt, d_new, inertia
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def body_quantities(p, q, mp, m, c, I, Jv, Jw):
     """Mass ``m`` (4,), CoM ``c`` (4, 3), inertia about CoM ``I`` (4, 3, 3) and the arm
     Jacobians ``Jv``, ``Jw`` (4, 3, 2) of every body, all in the body frame {B}.
@@ -166,7 +166,7 @@ def body_quantities(p, q, mp, m, c, I, Jv, Jw):
     Jw[3, 2, 1] = z1z
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def relative_accelerations(p, q, v, c, arel, alrel):
     """Accelerations of each body relative to {B} at zero joint accelerations.
 
@@ -209,7 +209,7 @@ def relative_accelerations(p, q, v, c, arel, alrel):
 WORK_SIZE = NBODY * (1 + 3 + 9 + 6 + 6 + 3 + 3) + 8
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
 def _views(work):
     n = NBODY
     o = 0
@@ -229,7 +229,7 @@ def _views(work):
     return m, c, I, Jv, Jw, arel, alrel
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=True)
 def mass_bias_nu(p, q, v_b, omega_b, qd, mp, M, h, g_b):
     """Mass matrix ``M`` (8, 8) and bias ``h`` (8,) in the generalised speeds ``nu``.
 
@@ -336,7 +336,7 @@ def mass_bias_nu(p, q, v_b, omega_b, qd, mp, M, h, g_b):
             M[i, j] = M[j, i]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def cholesky_solve(A, b, x):
     """Solve ``A x = b`` for symmetric positive-definite ``A`` (n, n); ``A`` is overwritten."""
     n = A.shape[0]
@@ -368,7 +368,7 @@ def cholesky_solve(A, b, x):
         x[i] = s / A[i, i]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _kinematic_setup(p, q, v, R, v_b, g_b):
     rot_zyx(q[3], q[4], q[5], R)
     g = p[P_G]
@@ -377,7 +377,7 @@ def _kinematic_setup(p, q, v, R, v_b, g_b):
         g_b[i] = -g * R[2, i]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=True)
 def _terms_nu(p, q, v, mp):
     """Body rotation, ``v_b``, gravity in {B}, and ``M``, ``h`` in ``nu`` (fresh arrays)."""
     R = np.empty((3, 3))
@@ -390,7 +390,7 @@ def _terms_nu(p, q, v, mp):
     return R, v_b, g_b, M, h
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=True)
 def forward_dynamics_kane(p, q, v, u, mp, out):
     """Accelerations ``out`` (8,) = [Xdd, Ydd, Zdd, pdot, qdot, rdot, th1dd, th2dd].
 
@@ -430,7 +430,7 @@ def forward_dynamics_kane(p, q, v, u, mp, out):
         out[i] = nud[i]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def mass_bias_kane(p, q, v, mp, M_out, h_out):
     """Mass matrix and bias forces in the public coordinates ``v = [v_I, omega_b, qd]``.
 
@@ -441,7 +441,7 @@ def mass_bias_kane(p, q, v, mp, M_out, h_out):
     public_terms(R, v, v_b, M, h, M_out, h_out)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=True)
 def public_terms(R, v, v_b, M, h, M_out, h_out):
     """``M``, ``h`` in ``nu`` (8, 8), (8,) to the public coordinates (``M_out``, ``h_out``)."""
     # h_ours = S^T (h + M[:, :3] (-(omega x v_b)))
@@ -468,7 +468,7 @@ def public_terms(R, v, v_b, M, h, M_out, h_out):
         h_out[i] = hh[i]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _nu_dot_from_vdot(R, v, v_b, vdot, nud):
     # v_b_dot = R^T a_I - omega x v_b
     t0, t1, t2 = _cross(v[3], v[4], v[5], v_b[0], v_b[1], v_b[2])
@@ -481,7 +481,7 @@ def _nu_dot_from_vdot(R, v, v_b, vdot, nud):
         nud[i] = vdot[i]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=True)
 def interaction_wrench_kane(p, q, v, vdot, mp, out):
     """Wrench of the whole arm (links 0, 1, 2, payload) on the quadrotor body.
 
@@ -550,7 +550,7 @@ def interaction_wrench_kane(p, q, v, vdot, mp, out):
         out[5] -= d2 + nz
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=True)
 def arm_joint_terms_kane(p, q, v, base_acc, mp, M_arm, N_arm):
     """Joint-space terms of the arm (Eqs. arm1-arm2) given the base's accelerations.
 
@@ -578,7 +578,7 @@ def arm_joint_terms_kane(p, q, v, base_acc, mp, M_arm, N_arm):
     N_arm[1] -= p[P_B2] * v[7]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=True)
 def energy_kane(p, q, v, mp):
     """Kinetic and potential energy ``(T, V)`` [J] of the system (potential zero at Z = 0)."""
     R, v_b, g_b, M, h = _terms_nu(p, q, v, mp)
@@ -605,7 +605,7 @@ def energy_kane(p, q, v, mp):
     return kin, pot
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def rotor_gyro_torque(p, obar, omega_b, out):
     """Rotor gyroscopic torque on the body (3,) [N m], Eqs. (quad_Phdd)-(quad_thdd):
     ``(-I_r q Omega_bar, +I_r p Omega_bar, 0)`` with ``omega_b = (p, q, r)``."""
@@ -615,7 +615,7 @@ def rotor_gyro_torque(p, obar, omega_b, out):
     out[2] = 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=True)
 def state_derivative_kane(p, x, u, mp, obar, xdot):
     """Time derivative of the integrated state ``x = [q, v]`` (16,) into ``xdot``.
 
@@ -645,7 +645,7 @@ def state_derivative_kane(p, x, u, mp, obar, xdot):
         forward_dynamics_kane(p, q, v, u, mp, xdot[8:])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=True)
 def rk4_step_kane(p, x, u, mp, obar, dt, out):
     """One classical Runge-Kutta 4 step of :func:`state_derivative_kane`, ``u`` and the
     rotor speeds (``obar``) held over the step (zero-order hold)."""
@@ -678,24 +678,24 @@ def rk4_step_kane(p, x, u, mp, obar, dt, out):
 # --------------------------------------------------------------------------------------
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
 def _state(q, v):
     return (q[0], q[1], q[2], q[3], q[4], q[5], q[6], q[7],
             v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
 def _state16(x):
     return (x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7],
             x[8], x[9], x[10], x[11], x[12], x[13], x[14], x[15])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
 def _inputs(u):
     return (u[0], u[1], u[2], u[3], u[4], u[5])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
 def _ut(i, j):
     """Position of entry (i, j) of a symmetric 8x8 in its upper triangle, row by row."""
     if i > j:
@@ -703,7 +703,7 @@ def _ut(i, j):
     return i * 8 - (i * (i - 1)) // 2 + j - i
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
 def _nu_lin(R, v, vb, a0, a1, a2):
     """``v_b_dot = R^T a_I - omega x v_b`` with ``R`` (9-tuple, row by row)."""
     t0, t1, t2 = _cross(v[3], v[4], v[5], vb[0], vb[1], vb[2])
@@ -712,7 +712,7 @@ def _nu_lin(R, v, vb, a0, a1, a2):
             R[2] * a0 + R[5] * a1 + R[8] * a2 - t2)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def forward_dynamics_kernel(p, q, v, u, mp, out):
     """Accelerations ``out`` (8,) = [Xdd, Ydd, Zdd, pdot, qdot, rdot, th1dd, th2dd].
 
@@ -725,7 +725,7 @@ def forward_dynamics_kernel(p, q, v, u, mp, out):
         out[i] = a[i]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def state_derivative(p, x, u, mp, obar, xdot):
     """Time derivative of ``x = [q, v]`` (16,) into ``xdot``: ``q_dot = [v_I, W(phi,
     theta) omega_b, qd]``, ``v_dot`` the forward dynamics with the rotors' gyroscopic
@@ -736,7 +736,7 @@ def state_derivative(p, x, u, mp, obar, xdot):
         xdot[i] = d[i]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def rk4_step(p, x, u, mp, obar, dt, out):
     """One classical Runge-Kutta 4 step of :func:`state_derivative` (``u`` and ``obar``
     held over the step) into ``out`` (may be ``x``).  Same contract as
@@ -746,7 +746,7 @@ def rk4_step(p, x, u, mp, obar, dt, out):
         out[i] = r[i]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def arm_terms_kernel(p, q, v, mp):
     """The arm's terms at ``(q, v)``, once: ``(k, Ma, ha, R, v_b)`` (the parameter
     constants, the arm-only mass matrix's upper triangle, bias, ``R_IB`` and ``v_b`` of
@@ -759,7 +759,7 @@ def arm_terms_kernel(p, q, v, mp):
     return k, Ma, ha, R, vb
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
 def wrench_from_terms(terms, v, vdot, out):
     """``out`` (6,) = ``[F_mq, M_mq]`` in {B} at accelerations ``vdot`` (8,) from
     :func:`arm_terms_kernel`'s ``terms`` (see :func:`interaction_wrench_kernel`)."""
@@ -773,7 +773,7 @@ def wrench_from_terms(terms, v, vdot, out):
         out[i] = -s
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
 def joint_terms_from_terms(terms, v, base_acc, M_arm, N_arm):
     """``M_arm``, ``N_arm`` of :func:`arm_joint_terms_kernel` at the base accelerations
     ``base_acc`` (6,) from :func:`arm_terms_kernel`'s ``terms``."""
@@ -791,7 +791,7 @@ def joint_terms_from_terms(terms, v, base_acc, M_arm, N_arm):
     N_arm[1] -= k[_gen.K_B2] * v[7]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def interaction_wrench_kernel(p, q, v, vdot, mp, out):
     """Wrench ``out`` (6,) = ``[F_mq, M_mq]`` in {B} of the arm (links 0, 1, 2, payload)
     on the quadrotor at the accelerations ``vdot`` (8,), public coordinates (Eq.
@@ -802,7 +802,7 @@ def interaction_wrench_kernel(p, q, v, vdot, mp, out):
     wrench_from_terms(arm_terms_kernel(p, q, v, mp), v, vdot, out)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def arm_joint_terms_kernel(p, q, v, base_acc, mp, M_arm, N_arm):
     """Joint-space terms (Eqs. arm1-arm2): ``M_arm theta_dd = tau_j + N_arm`` given the
     base's accelerations ``base_acc`` (6,) (public coordinates); same contract as
@@ -810,7 +810,7 @@ def arm_joint_terms_kernel(p, q, v, base_acc, mp, M_arm, N_arm):
     joint_terms_from_terms(arm_terms_kernel(p, q, v, mp), v, base_acc, M_arm, N_arm)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _system_terms(p, q, v, mp, M, h, R, v_b):
     """Whole-system ``M`` (8, 8), ``h`` (8,) in ``nu`` from the generated arm terms plus
     the quadrotor body; ``R_IB`` (3, 3) and ``v_b`` (3,) beside.  Returns the constants."""
@@ -841,7 +841,7 @@ def _system_terms(p, q, v, mp, M, h, R, v_b):
     return k
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=True)
 def mass_bias_kernel(p, q, v, mp, M_out, h_out):
     """Mass matrix and bias forces in the public coordinates ``v = [v_I, omega_b, qd]``
     (same contract as :func:`mass_bias_kane`)."""
@@ -853,7 +853,7 @@ def mass_bias_kernel(p, q, v, mp, M_out, h_out):
     public_terms(R, v, v_b, M, h, M_out, h_out)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=True)
 def energy_kernel(p, q, v, mp):
     """Kinetic and potential energy ``(T, V)`` [J] (potential zero at Z = 0); same
     contract as :func:`energy_kane`.  ``V = g (m_tot Z + e3^T R_IB sum_k m_k c_k)``,

@@ -132,7 +132,7 @@ def new_altitude_state() -> np.ndarray:
     return s
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def alt_baro(state: np.ndarray, z_baro: float) -> None:
     """Record a barometer altitude [m] (ignored if not finite)."""
     if math.isfinite(z_baro):
@@ -140,7 +140,7 @@ def alt_baro(state: np.ndarray, z_baro: float) -> None:
         state[A_BARO_AGE] = 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def alt_sonar(state: np.ndarray, range_m: float, cos_tilt: float) -> None:
     """Record a sonar slant range [m]; NaN (no echo) or a tilt past 90 deg is ignored."""
     if math.isfinite(range_m) and cos_tilt > 0.0:
@@ -148,7 +148,7 @@ def alt_sonar(state: np.ndarray, range_m: float, cos_tilt: float) -> None:
         state[A_SONAR_AGE] = 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def alt_step(state: np.ndarray, gains: np.ndarray, a_z: float, dt: float) -> None:
     """Advance the altitude estimate by ``dt`` with vertical acceleration ``a_z`` [m/s^2].
 
@@ -236,7 +236,7 @@ def alt_step(state: np.ndarray, gains: np.ndarray, a_z: float, dt: float) -> Non
     state[A_ABIAS] -= k3 * e * dt
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def alt_run(state: np.ndarray, gains: np.ndarray, dt: np.ndarray, a_z: np.ndarray,
             baro: np.ndarray, sonar: np.ndarray, cos_tilt: np.ndarray, out: np.ndarray) -> None:
     """Run the altitude estimator on per-step arrays (NaN = no new reading this step).

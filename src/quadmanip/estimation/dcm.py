@@ -332,7 +332,7 @@ def new_state() -> np.ndarray:
 
 
 # --------------------------------------------------------------------------- kernels
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def dcm_align(state: np.ndarray, accel_b: np.ndarray, mag_b: np.ndarray, use_mag: bool) -> bool:
     """Initial attitude from one accelerometer (+ magnetometer) sample; returns success.
 
@@ -425,7 +425,7 @@ def dcm_align(state: np.ndarray, accel_b: np.ndarray, mag_b: np.ndarray, use_mag
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _r_entries(state: np.ndarray) -> tuple[float, float, float, float, float, float, float,
                                             float, float]:
     """The nine entries of ``R_ib``, row-major."""
@@ -433,7 +433,7 @@ def _r_entries(state: np.ndarray) -> tuple[float, float, float, float, float, fl
             state[S_R + 5], state[S_R + 6], state[S_R + 7], state[S_R + 8])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _held_gyro(state: np.ndarray, gyro_b: np.ndarray) -> tuple[float, float, float]:
     """The gyro sample; a non-finite one (a dropout) is replaced by the last finite one."""
     gx = gyro_b[0]
@@ -447,7 +447,7 @@ def _held_gyro(state: np.ndarray, gyro_b: np.ndarray) -> tuple[float, float, flo
     return gx, gy, gz
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _apply_correction(state: np.ndarray, gains: np.ndarray, gx: float, gy: float, gz: float,
                       px: float, py: float, pz: float, dt: float) -> None:
     """Both presets' last stage: ``omega_B = gyro + omega_I`` (the integrator already
@@ -466,7 +466,7 @@ def _apply_correction(state: np.ndarray, gains: np.ndarray, gx: float, gy: float
     state[S_TIME] += dt
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _record_errors(state: np.ndarray, erx: float, ery: float, erz: float, eyx: float,
                    eyy: float, eyz: float, w: float) -> None:
     """Record the roll/pitch and yaw error vectors (body axes) and the accelerometer weight."""
@@ -479,7 +479,7 @@ def _record_errors(state: np.ndarray, erx: float, ery: float, erz: float, eyx: f
     state[S_ACC_W] = w
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _renormalize(state: np.ndarray) -> None:
     """Premerlani & Bizard Eqs. 18-21: orthogonalise rows 0, 1, rebuild row 2, rescale."""
     r0x = state[S_R + 0]
@@ -517,7 +517,7 @@ def _renormalize(state: np.ndarray) -> None:
     state[S_R + 8] = t2z * s2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _rotate_body(state: np.ndarray, wx: float, wy: float, wz: float, first_order: bool) -> None:
     """``R <- R exp([w]x)`` (Rodrigues), ``w`` the body-axes rotation vector [rad] of the step;
     first order: ``R (I + [w]x)``.  Renormalises (Premerlani & Bizard Eqs. 18-21)."""
@@ -549,7 +549,7 @@ def _rotate_body(state: np.ndarray, wx: float, wy: float, wz: float, first_order
     _renormalize(state)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _robust_update(
     state: np.ndarray,
     gains: np.ndarray,
@@ -809,7 +809,7 @@ def _robust_update(
     _record_errors(state, ebx, eby, ebz, eyx, eyy, eyz, 1.0)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def dcm_update(
     state: np.ndarray,
     gains: np.ndarray,
@@ -838,7 +838,7 @@ def dcm_update(
                    gains[G_GRAVITY])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def dcm_update_ref(
     state: np.ndarray,
     gains: np.ndarray,
@@ -950,7 +950,7 @@ def dcm_update_ref(
     _record_errors(state, erx, ery, erz, eyx, eyy, eyz, w)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def dcm_quaternion(state: np.ndarray, out: np.ndarray) -> None:
     """Quaternion (w, x, y, z), w >= 0, of the state's ``R_ib`` (Shepperd's method)."""
     r00 = state[S_R + 0]
@@ -993,7 +993,7 @@ def dcm_quaternion(state: np.ndarray, out: np.ndarray) -> None:
     out[3] = z / n
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def dcm_run(
     state: np.ndarray,
     gains: np.ndarray,
@@ -1036,7 +1036,8 @@ STEP_BAD_DT = 4  #: dt negative or not finite
 STEP_SIGNATURE = "int64(float64[::1], float64[::1], float64[::1], float64[::1], float64)"
 
 
-@njit(cache=True)  # compiled at the first filter, not at import (issue 9: cold start)
+# compiled at the first filter, not at import (issue 9: cold start)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def dcm_filter_step(work: np.ndarray, gyro_b: np.ndarray, accel_b: np.ndarray,
                     mag_b: np.ndarray, dt: float) -> int:
     """Check one sample, run :func:`dcm_update`, write the quaternion: one compiled call.

@@ -135,7 +135,7 @@ class HorizontalGains(BaseModel):
         return g
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def kf_predict(ns, base, T, qa, qb):
     """``P <- F P F^T + Q`` over ``T`` [s] for the state (x, v, b) with ``x'' = a - b``:
     ``F = [[1, T, -T^2/2], [0, 1, -T], [0, 0, 1]]``, ``Q`` from the white acceleration
@@ -164,7 +164,7 @@ def kf_predict(ns, base, T, qa, qb):
     ns[o + 6], ns[o + 7], ns[o + 8] = n02, n12, n22
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def kf_update(ns, base, h0, h1, h2, innov, r, gate):
     """Scalar measurement ``z = H x + n``, ``var(n) = r``, innovation ``innov``; skipped
     beyond ``gate`` standard deviations.  Returns True if applied.
@@ -213,7 +213,7 @@ def kf_update(ns, base, h0, h1, h2, innov, r, gate):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def hor_aid_reference(hs: np.ndarray, hg: np.ndarray) -> tuple[bool, float, float]:
     """``(aided, f_x, f_y)``: while GPS velocity fixes are fresh, the horizontal specific
     force the accelerometer should read, ``a_I - b`` (``b`` clamped at ``aid_max``)."""
@@ -233,7 +233,7 @@ def hor_aid_reference(hs: np.ndarray, hg: np.ndarray) -> tuple[bool, float, floa
     return aided, fx, fy
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def hor_step(hs: np.ndarray, hg: np.ndarray, aix: float, aiy: float, dt: float,
              gps: np.ndarray, new_gps: bool) -> None:
     """Predict with the inertial acceleration ``(aix, aiy)`` over ``dt``, apply a new GPS

@@ -176,7 +176,7 @@ def new_nav_state() -> np.ndarray:
     return s
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def nav_measure(ns: np.ndarray, kind: int, z: np.ndarray) -> None:
     """Hand a reading of ``kind`` (``M_*``) to the estimator; consumed by the next
     :func:`nav_imu`.  ``z`` holds up to ``MEAS_WIDTH[kind]`` entries (the rest: NaN)."""
@@ -186,7 +186,7 @@ def nav_measure(ns: np.ndarray, kind: int, z: np.ndarray) -> None:
         ns[o + 1 + j] = z[j] if j < z.shape[0] else math.nan
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def nav_measure1(ns: np.ndarray, kind: int, z: float) -> None:
     """:func:`nav_measure` for a one-entry reading (barometer, sonar)."""
     o = N_PEND + MEAS_OFFSET[kind]
@@ -194,7 +194,7 @@ def nav_measure1(ns: np.ndarray, kind: int, z: float) -> None:
     ns[o + 1] = z
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def nav_step(
     ns: np.ndarray,
     ng: np.ndarray,
@@ -228,7 +228,7 @@ def nav_step(
     nav_imu(ns, ng, dt, gyro_b, accel_b, x_hat)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def nav_imu(
     ns: np.ndarray,
     ng: np.ndarray,
@@ -361,7 +361,7 @@ def nav_imu(
         x_hat[XV + IPHI + j] = dcm[S_OMEGA_B + j]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=True)
 def _run_streams(ns, ng, t_imu, gyro, accel, t_meas, z_meas, t_ctrl, x_out, q_out):
     """The estimator over recorded streams: ``t_meas``/``z_meas`` hold one stream per
     measurement kind (``MEAS_KINDS`` order), times (n_k,) and readings (n_k, width_k)."""

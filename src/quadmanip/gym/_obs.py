@@ -64,12 +64,12 @@ def observation_layout(n_ahead: int) -> Layout:
     ])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _wrap(a):
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _rotvec(E, out):
     """Rotation vector (log map) of the rotation matrix ``E`` into ``out`` (3,)."""
     w0 = 0.5 * (E[2, 1] - E[1, 2])
@@ -103,7 +103,7 @@ def _rotvec(E, out):
 OBS_WORK = 9 + 9 + 9 + 3 + 3 + 16 + 16 + 9 + 3 + REF_SIZE + NQ
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def observe(p, x, breaks, coeffs, t, horizons, off, out, work):
     """Write the observation of state ``x`` at time ``t`` into ``out`` (float64).
 

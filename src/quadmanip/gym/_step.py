@@ -43,7 +43,7 @@ F_TERM, F_TRUNC, F_LOST = 1, 2, 4
 R_POS, R_ORI, R_ACT, R_ALIVE, R_CRASH = range(5)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def env_step(pk, rk, ck, b, a, track, cfg, obs64, obs32, last32, work):
     """One environment step of the engine with bundles ``b`` under action ``a``.
 
@@ -171,8 +171,8 @@ def _batch(pk, rk, ck, bundles, run, a, track, cfg, out):
 #: record ``parallel``, so one function compiled twice made the second load the first's
 #: machine code from the cache (the "parallel" step ran on one thread: CPU time equal to
 #: wall time at 1024 environments, numba's threading layer never started).
-batch_step = njit(cache=True, parallel=True)(_batch)
+batch_step = njit(cache=True, error_model="numpy", parallel=True)(_batch)
 _batch_serial = types.FunctionType(_batch.__code__, _batch.__globals__, "_batch_serial",
                                    _batch.__defaults__, _batch.__closure__)
 _batch_serial.__qualname__ = "_batch_serial"
-batch_step_serial = njit(cache=True)(_batch_serial)
+batch_step_serial = njit(cache=True, error_model="numpy")(_batch_serial)

@@ -28,7 +28,7 @@ from ..rotations import rot_zyx  # noqa: F401  (re-exported: the one ZYX rotatio
 IK_SINGULAR_TOL = 1e-9
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def euler_zyx(R: np.ndarray, out: np.ndarray) -> None:
     """ZYX Euler angles ``(phi, theta, psi)`` of rotation ``R`` into ``out`` (3,).
 
@@ -51,7 +51,7 @@ def euler_zyx(R: np.ndarray, out: np.ndarray) -> None:
         out[2] = math.atan2(-R[0, 1], R[1, 1])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def euler_rates(phi: float, theta: float, omega_b: np.ndarray, out: np.ndarray) -> None:
     """ZYX Euler-angle rates from the body angular velocity: ``eta_dot = W(phi, theta) omega_b``.
 
@@ -67,7 +67,7 @@ def euler_rates(phi: float, theta: float, omega_b: np.ndarray, out: np.ndarray) 
     out[2] = (sf * q + cf * r) / ct
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def arm_frames(p: np.ndarray, th1: float, th2: float, R_b1: np.ndarray, o1_b: np.ndarray,
                R_b2: np.ndarray, o2_b: np.ndarray) -> None:
     """Frames {1} and {2} of the arm in the body frame {B}.
@@ -107,7 +107,7 @@ def arm_frames(p: np.ndarray, th1: float, th2: float, R_b1: np.ndarray, o1_b: np
     o2_b[2] = o1_b[2] + L2 * R_b2[2, 0]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=True)
 def forward_kinematics_kernel(p: np.ndarray, q: np.ndarray, T: np.ndarray) -> None:
     """Homogeneous transform ``T^I_2`` (4, 4) of the end-effector frame {2} into ``T``.
 
@@ -118,7 +118,7 @@ def forward_kinematics_kernel(p: np.ndarray, q: np.ndarray, T: np.ndarray) -> No
                             np.empty(3), np.empty(3))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def forward_kinematics_into(p: np.ndarray, q: np.ndarray, T: np.ndarray, R_ib: np.ndarray,
                             R_b1: np.ndarray, R_b2: np.ndarray, o1: np.ndarray,
                             o2: np.ndarray) -> None:
@@ -141,7 +141,7 @@ def forward_kinematics_into(p: np.ndarray, q: np.ndarray, T: np.ndarray, R_ib: n
     T[3, 3] = 1.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=True)
 def ee_pose_kernel(p: np.ndarray, q: np.ndarray, out: np.ndarray) -> None:
     """End-effector pose ``[x, y, z, phi, theta, psi]`` (inertial position, ZYX angles)."""
     T = np.empty((4, 4))
@@ -156,7 +156,7 @@ def ee_pose_kernel(p: np.ndarray, q: np.ndarray, out: np.ndarray) -> None:
     out[5] = ang[2]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=True)
 def rotation_angle(Ra: np.ndarray, Rb: np.ndarray) -> float:
     """Angle [rad] of the rotation between frames ``Ra`` and ``Rb``: ``|log(Ra^T Rb)|``.
 

@@ -82,7 +82,7 @@ from .specs import (
 # the kernels embed the layouts of specs.py and state.py: rebuild the cache if they change
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _adc(x: float, lsb: float, full_scale: float) -> float:
     """Saturate at +-full_scale, then quantise to the nearest LSB (lsb = 0: none)."""
     if x > full_scale:
@@ -94,7 +94,7 @@ def _adc(x: float, lsb: float, full_scale: float) -> float:
     return x
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def gyro_sample(q: np.ndarray, v: np.ndarray, spec: np.ndarray, state: np.ndarray,
                 noise: np.ndarray, out: np.ndarray) -> None:
     """One gyro sample ``out`` (3,) [rad/s]; advances the bias random walk in ``state``.
@@ -107,7 +107,7 @@ def gyro_sample(q: np.ndarray, v: np.ndarray, spec: np.ndarray, state: np.ndarra
         state[GYS_BIAS + i] = b + spec[GY_RW_STEP] * noise[3 + i]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def accel_sample(q: np.ndarray, v: np.ndarray, v_dot: np.ndarray, spec: np.ndarray,
                  state: np.ndarray, noise: np.ndarray, out: np.ndarray) -> None:
     """One accelerometer sample ``out`` (3,) [m/s^2]: ``R_IB^T (a_I - g_I)`` + bias + noise.
@@ -123,7 +123,7 @@ def accel_sample(q: np.ndarray, v: np.ndarray, v_dot: np.ndarray, spec: np.ndarr
         state[ACS_BIAS + i] = b + spec[AC_RW_STEP] * noise[3 + i]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def mag_sample(q: np.ndarray, spec: np.ndarray, noise: np.ndarray, out: np.ndarray) -> None:
     """One magnetometer sample ``out`` (3,) [T]: ``R_IB^T m_I`` + hard iron + noise."""
     mx, my, mz = _to_body(q[IPHI], q[ITHETA], q[IPSI], spec[MG_FIELD], spec[MG_FIELD + 1],
@@ -134,7 +134,7 @@ def mag_sample(q: np.ndarray, spec: np.ndarray, noise: np.ndarray, out: np.ndarr
                       spec[MG_LSB], spec[MG_RANGE])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def baro_sample(q: np.ndarray, spec: np.ndarray, state: np.ndarray, noise: np.ndarray) -> float:
     """One barometric altitude [m] (``noise`` (2,): white, drift walk)."""
     d = state[BAS_DRIFT]
@@ -145,7 +145,7 @@ def baro_sample(q: np.ndarray, spec: np.ndarray, state: np.ndarray, noise: np.nd
     return z
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def sonar_sample(q: np.ndarray, spec: np.ndarray, noise: np.ndarray) -> float:
     """One sonar range [m] along body -z, or NaN when no echo (out of range or tilted).
 
@@ -173,7 +173,7 @@ def gps_state(latency: float, push_dt: float, margin: int = 4) -> np.ndarray:
     return s
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def gps_push(state: np.ndarray, t: float, q: np.ndarray) -> None:
     """Record the true position at time ``t`` into the delay line (call every sim step)."""
     cap = int(state[GPS_CAP])
@@ -188,7 +188,7 @@ def gps_push(state: np.ndarray, t: float, q: np.ndarray) -> None:
         state[GPS_COUNT] += 1.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def ring_interp(line: np.ndarray, head_i: int, count_i: int, cap_i: int, buf: int,
                 rec: int, t: float, out: np.ndarray) -> bool:
     """The values at time ``t`` of a ring buffer of records ``(t, x_0 .. x_{rec-2})``
@@ -228,13 +228,13 @@ def ring_interp(line: np.ndarray, head_i: int, count_i: int, cap_i: int, buf: in
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def gps_delayed(state: np.ndarray, t: float, out: np.ndarray) -> bool:
     """Position at time ``t`` from the delay line (linear interpolation, clamped at its ends)."""
     return ring_interp(state, GPS_HEAD, GPS_COUNT, GPS_CAP, GPS_BUF, GPS_REC, t, out)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def gps_error_step(spec: np.ndarray, state: np.ndarray, noise: np.ndarray,
                    pos: np.ndarray, out: np.ndarray) -> None:
     """``out = pos + e``, ``e <- a e + b sigma n`` (Gauss-Markov; white when a = 0)."""
@@ -247,7 +247,7 @@ def gps_error_step(spec: np.ndarray, state: np.ndarray, noise: np.ndarray,
         out[j] = pos[j] + e
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=True)
 def gps_sample(state: np.ndarray, spec: np.ndarray, t: float, noise: np.ndarray,
                out: np.ndarray) -> bool:
     """One GPS fix at time ``t``: the delay line's position at ``t - latency`` plus noise."""
@@ -267,42 +267,42 @@ def gps_sample(state: np.ndarray, spec: np.ndarray, t: float, noise: np.ndarray,
 # the rows with ``uses_accel`` (the simulator computes it only when one of them is due).
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def read_gyro(q: np.ndarray, v: np.ndarray, v_dot: np.ndarray, spec: np.ndarray,
               state: np.ndarray, noise: np.ndarray, out: np.ndarray) -> None:
     """Table kernel of the gyro: :func:`gyro_sample`, ``out`` (3,) [rad/s]."""
     gyro_sample(q, v, spec, state, noise, out)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def read_accel(q: np.ndarray, v: np.ndarray, v_dot: np.ndarray, spec: np.ndarray,
                state: np.ndarray, noise: np.ndarray, out: np.ndarray) -> None:
     """Table kernel of the accelerometer: :func:`accel_sample`, ``out`` (3,) [m/s^2]."""
     accel_sample(q, v, v_dot, spec, state, noise, out)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def read_mag(q: np.ndarray, v: np.ndarray, v_dot: np.ndarray, spec: np.ndarray,
              state: np.ndarray, noise: np.ndarray, out: np.ndarray) -> None:
     """Table kernel of the magnetometer: :func:`mag_sample`, ``out`` (3,) [T]."""
     mag_sample(q, spec, noise, out)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def read_baro(q: np.ndarray, v: np.ndarray, v_dot: np.ndarray, spec: np.ndarray,
               state: np.ndarray, noise: np.ndarray, out: np.ndarray) -> None:
     """Table kernel of the barometer: :func:`baro_sample`, ``out`` (1,) [m]."""
     out[0] = baro_sample(q, spec, state, noise)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def read_sonar(q: np.ndarray, v: np.ndarray, v_dot: np.ndarray, spec: np.ndarray,
                state: np.ndarray, noise: np.ndarray, out: np.ndarray) -> None:
     """Table kernel of the sonar: :func:`sonar_sample`, ``out`` (1,) [m] (NaN: no echo)."""
     out[0] = sonar_sample(q, spec, noise)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def read_gps(q: np.ndarray, v: np.ndarray, v_dot: np.ndarray, spec: np.ndarray,
              state: np.ndarray, noise: np.ndarray, out: np.ndarray) -> None:
     """Table kernel of the GPS: ``out`` (5,) = X, Y, Z [m] of the (delayed) true state

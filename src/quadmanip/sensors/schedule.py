@@ -39,13 +39,13 @@ __all__ = ["DL_HEAD", "DL_REC", "delay_line", "delay_push", "delay_read", "draw_
            "is_due", "nominal_time", "read_rows", "read_sensor", "sample_times"]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def nominal_time(t0: float, k: float, rate_hz: float) -> float:
     """The nominal instant of reading ``k`` of a sensor at ``rate_hz`` started at ``t0``."""
     return t0 + k / rate_hz
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def is_due(t: float, t_due: float) -> bool:
     """True when a step instant ``t`` is at or after ``t_due`` (1e-9 relative slack, so an
     instant that equals the nominal one up to rounding reads)."""
@@ -83,14 +83,14 @@ def draw_sensor(kind: SensorKind, suite: SensorSuite, rng: np.random.Generator,
 def _chain(i: int):
     """``read(s, ...)``: the kernel of row ``s`` for rows ``i`` and later (False: none)."""
     if i == len(SENSORS):
-        @njit(inline="always")
+        @njit(inline="always", error_model="numpy", _nrt=False)
         def none(s, q, v, v_dot, spec, state, noise, out):
             return False
         return none
     kernel = SENSORS[i].kernel
     rest = _chain(i + 1)
 
-    @njit(inline="always")
+    @njit(inline="always", error_model="numpy", _nrt=False)
     def read(s, q, v, v_dot, spec, state, noise, out):
         if s == i:
             kernel(q, v, v_dot, spec, state, noise, out)
@@ -102,7 +102,7 @@ def _chain(i: int):
 _read = _chain(0)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def read_sensor(s: int, q: np.ndarray, v: np.ndarray, v_dot: np.ndarray, spec: np.ndarray,
                 state: np.ndarray, noise: np.ndarray, out: np.ndarray) -> bool:
     """One reading of sensor ``s`` (row of :data:`~quadmanip.sensors.table.SENSORS`) into
@@ -110,7 +110,7 @@ def read_sensor(s: int, q: np.ndarray, v: np.ndarray, v_dot: np.ndarray, spec: n
     return _read(s, q, v, v_dot, spec, state, noise, out)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def read_rows(s: int, q: np.ndarray, v: np.ndarray, v_dot: np.ndarray, spec: np.ndarray,
               state: np.ndarray, noise: np.ndarray, out: np.ndarray) -> None:
     """:func:`read_sensor` over rows: true states ``q``, ``v``, ``v_dot`` (n, 8) at the
@@ -136,7 +136,7 @@ def delay_line(latency: float, step: float, margin: int = 4) -> np.ndarray:
     return line
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def delay_push(line: np.ndarray, t: float, q: np.ndarray, v: np.ndarray) -> None:
     """Record the true state ``q``, ``v`` at step instant ``t`` (call every step)."""
     cap = int(line[DL_CAP])
@@ -152,7 +152,7 @@ def delay_push(line: np.ndarray, t: float, q: np.ndarray, v: np.ndarray) -> None
         line[DL_COUNT] += 1.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def delay_read(line: np.ndarray, t: float, qv: np.ndarray) -> bool:
     """The true state at time ``t`` from the line into ``qv`` (q then v, NQ + NV):
     linear interpolation between the records around ``t``, clamped at the line's ends

@@ -95,7 +95,7 @@ S_COUNTS = STORED.offset("counts")
 S_SIZE = STORED.size
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
 def log_sample(log, k, x, ref, cmd, meas, mem, sensing):
     """Copy sample ``k``'s signals into ``log = (full, stored, every)``."""
     full, stored, every = log
@@ -135,7 +135,7 @@ def log_sample(log, k, x, ref, cmd, meas, mem, sensing):
             srow[S_COUNTS + i] = 0.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
 def ee_row(p, q, q_level, T, Td, ang, row):
     """``row`` (14,) = the end-effector pose (x, y, z, phi, theta, psi) at ``q``, the
     desired one at ``q_level`` (the planned, level configuration), the position error
@@ -160,7 +160,8 @@ def ee_row(p, q, q_level, T, Td, ang, row):
     row[13] = rotation_angle(T[:3, :3], Td[:3, :3])
 
 
-@njit(cache=True, nogil=True)  # nogil: a batch assembles its runs on several threads
+# nogil: a batch assembles its runs on several threads
+@njit(cache=True, error_model="numpy", _nrt=True, nogil=True)
 def ee_columns(p, q, q_level, ee, ee_d, pos_err, rot_err):
     """End-effector pose of each row of ``q`` (n, 8) and of ``q_level`` (the planned,
     level configuration), the position error [m] and the rotation angle between the

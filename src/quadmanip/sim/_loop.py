@@ -37,18 +37,37 @@ over the same function (``docs/engine.md``).
 
 from __future__ import annotations
 
-import numpy as np
 from numba import literally, njit
 
 from ..control.dispatch import controller_step
-from ..signals import C_SIZE, M_SIZE, REF_SIZE, STATUS_COMMAND, STATUS_OK
+from ..signals import (
+    C_SIZE,
+    LM_CMD,
+    LM_MEAS,
+    LM_REF,
+    LM_XDOT,
+    LM_XN,
+    M_SIZE,
+    REF_SIZE,
+    STATUS_COMMAND,
+    STATUS_OK,
+)
 from ..state import NX
 from ._log import log_sample
 from ._stages import actuate, apply_events, first_nonfinite, guard_check, integrate, measure
 from .references import reference_at
 
 
-@njit(cache=True)
+# Why ``_nrt=False``: with numba's runtime on, every array an njit function receives or
+# slices is reference-counted with an atomic increment and decrement, and numba's
+# pruning pass removes few of them in functions this size: 122 per sample with fbl
+# (counted with gdb breakpoints on NRT_incref/NRT_decref), ~22 % of the loop's time
+# in perf.  The loop allocates nothing (its scratch is in ``mem``: LOOP_MEMORY), so it
+# needs no runtime, and the kernels it calls do not either (each says ``_nrt=False``
+# itself: numba's cache keeps one build of a kernel whichever caller compiled it).
+# ``_nrt`` is a numba target option (``numba.core.options``) the house already uses
+# (``control/fuzzy/_jit.py``); without it the results are the same, only slower.
+@njit(cache=True, error_model="numpy", _nrt=False)
 def run_chunk(plant_kind, reference_kind, controller_kind, k0, k1, clock, plant, events,
               sensing, reference, controller, alloc, guard, mem, log):
     """Simulate control samples ``k0 .. k1 - 1``; returns ``(status, k, variable)``.
@@ -65,11 +84,14 @@ def run_chunk(plant_kind, reference_kind, controller_kind, k0, k1, clock, plant,
     Tc, n_sub = clock
     dt = Tc / n_sub
     p_true, _pc, x = plant
-    meas = np.empty(M_SIZE)
-    ref = np.zeros(REF_SIZE)
-    cmd = np.empty(C_SIZE)
-    xdot = np.zeros(NX)
-    xn = np.empty(NX)
+    meas = mem[LM_MEAS:LM_MEAS + M_SIZE]
+    ref = mem[LM_REF:LM_REF + REF_SIZE]
+    cmd = mem[LM_CMD:LM_CMD + C_SIZE]
+    xdot = mem[LM_XDOT:LM_XDOT + NX]
+    xn = mem[LM_XN:LM_XN + NX]
+    # as fresh scratch: the reference and the derivative start at zero in every chunk
+    ref[:] = 0.0
+    xdot[:] = 0.0
     for k in range(k0, k1):
         t = k * Tc
         mp = apply_events(events, mem, t, Tc)

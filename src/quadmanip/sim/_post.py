@@ -176,7 +176,7 @@ def figures_size(n_events: int, n_holds: int) -> int:
 
 
 # --------------------------------------------------------------------------- reductions
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", _nrt=True, inline="always")
 def _leaf_sum(a, lo, n):
     """numpy's pairwise block (n <= 128): a plain loop below 8, else 8 accumulators."""
     if n < 8:
@@ -200,7 +200,7 @@ def _leaf_sum(a, lo, n):
     return res
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, error_model="numpy", _nrt=True, nogil=True)
 def pairwise_sum(a, lo, n):
     """``sum(a[lo:lo + n])`` in numpy's pairwise order
     (``numpy/_core/src/umath/loops_utils.h.src``: blocks of at most 128, a longer range
@@ -242,7 +242,7 @@ def pairwise_sum(a, lo, n):
                 return ret
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _max(a, n, absolute):
     """``np.max`` (of ``abs`` with ``absolute``) of ``a[:n]``: NaN if any is NaN."""
     m = -math.inf
@@ -255,7 +255,7 @@ def _max(a, n, absolute):
     return m
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _stats(a, n, sq, out, o):
     """``out[o], out[o + 1] = rms, max |.|`` of ``a[:n]`` (NaN, NaN when empty); ``sq``
     (n,) scratch for the squares (``np.sqrt(np.mean(a**2))``)."""
@@ -269,12 +269,12 @@ def _stats(a, n, sq, out, o):
         out[o + 1] = _max(a, n, True)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _wrap(e):
     return math.atan2(math.sin(e), math.cos(e))
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, error_model="numpy", nogil=True)
 def series_row(r, S, k, has_est, Ra, Rb):
     """Column ``k`` of the series ``S`` (SERIES rows) from the input row ``r`` (INPUT);
     ``Ra``, ``Rb`` (3, 3) scratch."""
@@ -309,7 +309,7 @@ def series_row(r, S, k, has_est, Ra, Rb):
     S[SE_EST + 8, k] = math.hypot(r[ve] - r[v], r[ve + 1] - r[v + 1])
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, error_model="numpy", _nrt=True, nogil=True)
 def series_from_inputs(inp, has_est, S):
     """The series ``S`` (SE_SIZE, n) of the input rows ``inp`` (n, IN_SIZE); ``S[SE_T]``
     is left to the caller."""
@@ -319,7 +319,7 @@ def series_from_inputs(inp, has_est, S):
         series_row(inp[k], S, k, has_est, Ra, Rb)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _gather(S, row, t, n, a, b, buf):
     """``S[row, :n]`` where ``a <= t <= b`` into ``buf``; returns the count."""
     m = 0
@@ -330,7 +330,7 @@ def _gather(S, row, t, n, a, b, buf):
     return m
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, error_model="numpy", _nrt=True, nogil=True)
 def reduce_series(S, n, ev_a, ev_b, h_t0, h_t1, joint_lim, has_joint, has_est, fig):
     """The figures of the first ``n`` samples of ``S`` into ``fig`` (FIGURES): events in
     the windows ``[ev_a, ev_b]``, holds ``[h_t0, h_t1]`` [s] (times ``S[SE_T]``),
@@ -396,7 +396,7 @@ def reduce_series(S, n, ev_a, ev_b, h_t0, h_t1, joint_lim, has_joint, has_est, f
 
 
 # --------------------------------------------------------------------------- a run
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def samples_kept(status, k_end, k1):
     """Samples of a run to keep after the loop returned ``(status, k_end, .)`` for
     samples up to ``k1 - 1`` (:func:`quadmanip.sim.result.divergence`'s count)."""
@@ -407,7 +407,7 @@ def samples_kept(status, k_end, k1):
     return k_end + 1
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, error_model="numpy", _nrt=True, nogil=True)
 def post_run(post, log, n):
     """The figures of a mission's first ``n`` logged samples into the post bundle.
 

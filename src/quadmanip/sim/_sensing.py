@@ -89,7 +89,7 @@ ST_VD = ST_QD + NQ  #: and v (NV)
 ST_LINE = ST_VD + NV  #: delay line of the true state (schedule.delay_line), to the end
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def imu_due(st, t):
     """True when a sensor that reads the true acceleration (the accelerometer: the
     table's ``uses_accel``) is due at step instant ``t``: the loop then computes it."""
@@ -99,7 +99,7 @@ def imu_due(st, t):
     return False
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _advance(st, spec, s, t):
     """Count reading ``s`` and schedule the next one at its nominal instant
     ``t0 + k / rate`` (:mod:`quadmanip.sensors.schedule`, as ``simulate_sensors``)."""
@@ -111,7 +111,7 @@ def _advance(st, spec, s, t):
         st[ST_NEXT + s] = nominal_time(st[ST_T0], st[ST_COUNT + s], spec[SP_RATE + s])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def sense_step(t, q, v, vdot, spec, st, noise, rec, ng):
     """Read the sensors due at step instant ``t`` and run the estimator on an IMU read.
 
@@ -170,7 +170,7 @@ def sense_step(t, q, v, vdot, spec, st, noise, rec, ng):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=True)
 def preflight(t0, step, n, x0, spec, st, noise, rec, ng):
     """Read the sensors and run the estimator at the ``n`` step instants
     ``t0 + i step`` before the run, the vehicle at rest at ``x0[:8]`` (the board on
@@ -182,7 +182,7 @@ def preflight(t0, step, n, x0, spec, st, noise, rec, ng):
         sense_step(t0 + i * step, q, v, vdot, spec, st, noise, rec, ng)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def estimate_into(st, q, v, meas):
     """Write the estimate into the controller's ``meas`` (q 8, v 8): every vehicle entry
     from the estimator, the joints (servo angles and rates) from ``q``, ``v``."""

@@ -43,7 +43,7 @@ from .plants import plant_accel, plant_advance
 EVENT_TOL = 1e-9
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
 def apply_events(events, mem, t, Tc):
     """Payload picks/places scheduled at or before ``t`` take effect; returns the mass."""
     ev_t, ev_m = events
@@ -54,7 +54,7 @@ def apply_events(events, mem, t, Tc):
     return mem[LM_PAYLOAD]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
 def measure(pk, plant, sensing, mem, mp, t, xdot, meas):
     """The controller's view: the estimate from the sensors due at ``t`` (the
     accelerometer under the inputs held until ``t``), or the true state; then the
@@ -73,7 +73,7 @@ def measure(pk, plant, sensing, mem, mp, t, xdot, meas):
         meas[M_OMEGA + i] = mem[LM_OMEGA + i]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
 def first_nonfinite(cmd):
     """Index of the first non-finite command entry, or -1."""
     for i in range(C_SIZE):
@@ -82,12 +82,12 @@ def first_nonfinite(cmd):
     return -1
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
 def _clip(x, lim):
     return -lim if x < -lim else (lim if x > lim else x)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
 def actuate(alloc, p, cmd, mem):
     """Wrench to saturated PWM per rotor, the rotors' wrench and speeds at it
     (:func:`quadmanip.allocation.allocate`), joint torques clipped to the servo
@@ -110,7 +110,7 @@ def actuate(alloc, p, cmd, mem):
     mem[LM_OMEGA_BAR] = omega_bar(omega)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
 def integrate(pk, plant, sensing, mem, mp, t, dt, n_sub, xdot, xn):
     """``n_sub`` plant steps of ``dt`` with the actuation held (zero-order hold); with
     sensors, those due at each intermediate step instant are read before its step."""
@@ -129,7 +129,7 @@ def integrate(pk, plant, sensing, mem, mp, t, dt, n_sub, xdot, xn):
             x[i] = xn[i]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
 def guard_check(x, guard):
     """Status and offending state index of ``x`` (NX,)."""
     for i in range(NX):

@@ -90,7 +90,7 @@ WAVE_BYTES = 128 * 2**20
 _LAUNCH = threading.Lock()
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _fly(pk, rk, ck, b, k1):
     """Vehicle bundles ``b`` from sample 0 to ``k1 - 1``: :func:`run_chunk`'s return."""
     (clock, plant, events, sense, reference, ctrl, alloc, guard, mem, log) = b
@@ -98,7 +98,7 @@ def _fly(pk, rk, ck, b, k1):
                            alloc, guard, mem, log)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _vehicle(pk, rk, ck, b, post, k1, v, status, k_end, var):
     """Vehicle ``v``: its flight, then its figures (the summary's pass over the samples
     it keeps, :func:`~quadmanip.sim._post.post_run`, what ``simulate()`` runs after it)."""
@@ -109,7 +109,7 @@ def _vehicle(pk, rk, ck, b, post, k1, v, status, k_end, var):
     post_run(post, b[9], samples_kept(st, ke, k1))
 
 
-@njit(cache=True, parallel=True, nogil=True)
+@njit(cache=True, error_model="numpy", parallel=True, nogil=True)
 def _batch_parallel(pk, rk, ck, bundles, posts, k1, status, k_end, var):
     """Every vehicle of ``bundles`` (a typed list of Engine bundles) over its ``k1[v]``
     samples and its figures into ``posts[v]`` (post bundles), vehicles across the numba
@@ -123,7 +123,7 @@ def _batch_parallel(pk, rk, ck, bundles, posts, k1, status, k_end, var):
         _vehicle(pk, rk, ck, bundles[v], posts[v], k1[v], v, status, k_end, var)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, error_model="numpy", nogil=True)
 def _batch_serial(pk, rk, ck, bundles, posts, k1, status, k_end, var):
     """:func:`_batch_parallel` on the calling thread (no parallel region)."""
     literally(pk)

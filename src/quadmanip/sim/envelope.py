@@ -34,7 +34,7 @@ from .columns import COL, LOG_COLUMNS
 __all__ = ["Envelope", "LostVerdict", "first_exit_scan", "lost_cause", "lost_radius"]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, error_model="numpy", nogil=True)
 def first_exit_scan(err, k0, radius, n_hold, streak):
     """The envelope's rule over the errors ``err`` of samples ``k0 ..``: ``(since, k,
     streak)`` of the first stay outside ``radius`` (NaN counts as outside) lasting

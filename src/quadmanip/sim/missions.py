@@ -182,7 +182,7 @@ class MissionKnobs(BaseModel):
             raise InputError("mission knobs: " + "; ".join(msgs)) from None
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=True)
 def _ee_path(p, q_from, dq, b, pts):
     """End-effector positions ``pts`` (len(b), 3) along ``q_from + b dq`` (the planned
     joints and body position; compiled: the Python loop was ~3 ms of a gym reset).

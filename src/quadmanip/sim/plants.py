@@ -63,12 +63,12 @@ PC_Z_FLOOR = PLANT_CONSTANTS.offset("z_floor")
 PC_SIZE = PLANT_CONSTANTS.size
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
 def _on_pad(pc, x):
     return x[IZ] <= pc[PC_Z_FLOOR]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
 def arm_accel(p, pc, x, u, mp, obar, xdot):
     """``xdot`` (NX,) of the arm plant under the held input ``u`` and payload ``mp``;
     on the pad with the net force into it, the pad's reaction holds the base."""
@@ -79,7 +79,7 @@ def arm_accel(p, pc, x, u, mp, obar, xdot):
             xdot[XV + i] = 0.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
 def arm_advance(p, pc, x, u, mp, obar, h, xn):
     """One RK4 step of ``h`` [s] from ``x`` into ``xn``, then the pad's contact."""
     rk4_step(p, x, u, mp, obar, h, xn)
@@ -107,7 +107,7 @@ def ground_floor(params, x0: np.ndarray, ground: float | str | None,
     return height + depth
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def rig_advance(x, axis, inertia, damping, tau, h):
     """Advance the free angle ``x[IPHI + axis]`` and its rate by ``h`` [s] under a
     constant torque ``tau`` (exact solution of ``I w' = tau - c w``), in place."""
@@ -125,7 +125,7 @@ def rig_advance(x, axis, inertia, damping, tau, h):
         x[XV + ia] = w + a * h
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
 def pivot_accel(p, pc, x, u, mp, obar, xdot):
     """``xdot`` of the pivot: only the free axis's rate changes (the rest stays 0)."""
     axis = int(pc[PC_AXIS])
@@ -133,7 +133,7 @@ def pivot_accel(p, pc, x, u, mp, obar, xdot):
     xdot[XV + ia] = (u[UTAU1 + axis] - pc[PC_DAMPING] * x[XV + ia]) / pc[PC_INERTIA]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
 def pivot_advance(p, pc, x, u, mp, obar, h, xn):
     """The exact step of ``h`` [s] of the free axis from ``x`` into ``xn``."""
     for i in range(NX):

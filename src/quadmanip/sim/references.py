@@ -27,14 +27,14 @@ from ..trajectory import evaluate_piecewise
 __all__ = ["REFERENCE_KINDS", "reference_at", "reference_id"]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
 def plan_at(bundle, t, Tc, ref):
     """The piecewise quintic at ``t`` into ``ref``."""
     breaks, coeffs = bundle
     evaluate_piecewise(breaks, coeffs, t, ref)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
 def steps_at(bundle, t, Tc, ref):
     """The setpoint step in force at ``t`` into ``ref[REF_ATT:]``."""
     sp_t, sp_att = bundle

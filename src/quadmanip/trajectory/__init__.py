@@ -117,7 +117,7 @@ def quintic(q0: float, qf: float, t0: float, tf: float, v0: float = 0.0, vf: flo
                                                                  *vals[4:]))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def evaluate_piecewise(breaks, coeffs, t, out):
     """Evaluate a piecewise quintic into the reference vector ``out`` (REF_SIZE,).
 
