@@ -156,7 +156,16 @@ def ee_pose_kernel(p: np.ndarray, q: np.ndarray, out: np.ndarray) -> None:
     out[5] = ang[2]
 
 
-@njit(cache=True, error_model="numpy", _nrt=True)
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
+def _ata(Ra, Rb, i, j):
+    """Entry ``(i, j)`` of ``Ra^T Rb``."""
+    s = 0.0
+    for k in range(3):
+        s += Ra[k, i] * Rb[k, j]
+    return s
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
 def rotation_angle(Ra: np.ndarray, Rb: np.ndarray) -> float:
     """Angle [rad] of the rotation between frames ``Ra`` and ``Rb``: ``|log(Ra^T Rb)|``.
 
@@ -165,15 +174,11 @@ def rotation_angle(Ra: np.ndarray, Rb: np.ndarray) -> float:
     ``atan2(|vee(E - E^T)| / 2, (tr E - 1) / 2)`` with ``E = Ra^T Rb``, accurate for
     small angles too (``acos`` of the trace loses everything below ~1e-8 rad).
     """
-    E = np.empty((3, 3))
-    for i in range(3):
-        for j in range(3):
-            s = 0.0
-            for k in range(3):
-                s += Ra[k, i] * Rb[k, j]
-            E[i, j] = s
-    tr = E[0, 0] + E[1, 1] + E[2, 2]
-    wx = E[2, 1] - E[1, 2]
-    wy = E[0, 2] - E[2, 0]
-    wz = E[1, 0] - E[0, 1]
+    # the entries of E that are used, each summed as the loop over k did (no scratch
+    # array: this runs per sample in the summary's pass, and an array is a malloc and a
+    # free each time)
+    tr = _ata(Ra, Rb, 0, 0) + _ata(Ra, Rb, 1, 1) + _ata(Ra, Rb, 2, 2)
+    wx = _ata(Ra, Rb, 2, 1) - _ata(Ra, Rb, 1, 2)
+    wy = _ata(Ra, Rb, 0, 2) - _ata(Ra, Rb, 2, 0)
+    wz = _ata(Ra, Rb, 1, 0) - _ata(Ra, Rb, 0, 1)
     return math.atan2(0.5 * math.sqrt(wx * wx + wy * wy + wz * wz), 0.5 * (tr - 1.0))

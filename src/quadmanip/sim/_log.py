@@ -28,7 +28,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ..kinematics._kernels import euler_zyx, forward_kinematics_kernel, rotation_angle
+from ..kinematics._kernels import euler_zyx, forward_kinematics_into, rotation_angle
 from ..params.layout import N_ROTORS
 from ..signals import (
     A_PWM,
@@ -60,7 +60,7 @@ from ._sensing import N_SENSORS, S_ACCEL, ST_COUNT
 from .columns import COL, EST_NAMES, LOG_COLUMNS, N_LOG, SENSOR_COUNT_NAMES
 
 __all__ = ["FULL", "STORED", "STORED_ONLY", "assemble", "ee_columns", "ee_position_error",
-           "ee_row", "full_table", "log_sample"]
+           "ee_row", "fk_scratch", "full_table", "log_sample"]
 
 #: Number of vehicle entries of ``q`` (and of ``v``) the controller's view logs.
 N_EST = len(EST_NAMES) // 2
@@ -135,17 +135,26 @@ def log_sample(log, k, x, ref, cmd, meas, mem, sensing):
             srow[S_COUNTS + i] = 0.0
 
 
+@njit(cache=True, error_model="numpy", _nrt=True, inline="always")
+def fk_scratch():
+    """Scratch of :func:`~quadmanip.kinematics._kernels.forward_kinematics_into`
+    (``R_ib``, ``R_b1``, ``R_b2`` (3, 3), ``o1``, ``o2`` (3,)), for :func:`ee_row`."""
+    return (np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty(3), np.empty(3))
+
+
 @njit(cache=True, error_model="numpy", _nrt=False, inline="always")
-def ee_row(p, q, q_level, T, Td, ang, row):
+def ee_row(p, q, q_level, T, Td, ang, row, fk):
     """``row`` (14,) = the end-effector pose (x, y, z, phi, theta, psi) at ``q``, the
     desired one at ``q_level`` (the planned, level configuration), the position error
     [m] and the rotation angle between the two frames [rad] (thesis-notes: not Euler
-    differences); ``T``, ``Td`` (4, 4) and ``ang`` (3,) scratch.  One forward kinematics
+    differences); ``T``, ``Td`` (4, 4), ``ang`` (3,) and ``fk`` (:func:`fk_scratch`)
+    scratch: it allocates nothing (it runs per sample).  One forward kinematics
     per configuration (``ee_pose_kernel`` is the same transform and ZYX angles): the one
     place the log's end-effector columns are made (:func:`ee_columns`, and the summary's
     pass :func:`quadmanip.sim._post.post_run`)."""
-    forward_kinematics_kernel(p, q, T)
-    forward_kinematics_kernel(p, q_level, Td)
+    R_ib, R_b1, R_b2, o1, o2 = fk
+    forward_kinematics_into(p, q, T, R_ib, R_b1, R_b2, o1, o2)
+    forward_kinematics_into(p, q_level, Td, R_ib, R_b1, R_b2, o1, o2)
     for i in range(3):
         row[i] = T[i, 3]
         row[6 + i] = Td[i, 3]
@@ -170,8 +179,9 @@ def ee_columns(p, q, q_level, ee, ee_d, pos_err, rot_err):
     Td = np.empty((4, 4))
     ang = np.empty(3)
     row = np.empty(14)
+    fk = fk_scratch()
     for k in range(q.shape[0]):
-        ee_row(p, q[k], q_level[k], T, Td, ang, row)
+        ee_row(p, q[k], q_level[k], T, Td, ang, row, fk)
         for i in range(6):
             ee[k, i] = row[i]
             ee_d[k, i] = row[6 + i]

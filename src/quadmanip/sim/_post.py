@@ -72,6 +72,7 @@ from ._log import (
     N_EST,
     S_CMD,
     ee_row,
+    fk_scratch,
 )
 from .columns import EE_NAMES
 from .envelope import first_exit_scan
@@ -274,7 +275,7 @@ def _wrap(e):
     return math.atan2(math.sin(e), math.cos(e))
 
 
-@njit(cache=True, error_model="numpy", nogil=True)
+@njit(cache=True, error_model="numpy", _nrt=False, nogil=True)
 def series_row(r, S, k, has_est, Ra, Rb):
     """Column ``k`` of the series ``S`` (SERIES rows) from the input row ``r`` (INPUT);
     ``Ra``, ``Rb`` (3, 3) scratch."""
@@ -407,32 +408,14 @@ def samples_kept(status, k_end, k1):
     return k_end + 1
 
 
-@njit(cache=True, error_model="numpy", _nrt=True, nogil=True)
-def post_run(post, log, n):
-    """The figures of a mission's first ``n`` logged samples into the post bundle.
-
-    ``post = (p, Tc, windows, joint_lim, envelope, bounds, fig, ee)`` (built by
-    :func:`quadmanip.sim.result.post_bundle`): the parameter vector, the control period,
-    ``windows = (ev_a, ev_b, h_t0, h_t1)``, the joint limits (2, 2), ``envelope =
-    (radius, n_hold)``, ``bounds = (lo, hi)`` per command entry (the output bounds of
-    :func:`quadmanip.control.authority.output_bound_times`), the figures (written) and
-    ``ee`` (m, 14): the log's end-effector columns (pose, desired pose, the two errors)
-    of the first ``min(m, n)`` samples (``m = 0`` when no log is kept).  ``log = (full,
-    stored, every)`` is the loop's.
-    """
-    p, Tc, windows, joint_lim, envelope, bounds, fig, ee = post
-    full, stored, every = log
-    ev_a, ev_b, h_t0, h_t1 = windows
-    radius, n_hold = envelope
-    S = np.empty((SE_SIZE, n))
-    r = np.zeros(IN_SIZE)
-    q_level = np.zeros(NQ)
-    T = np.empty((4, 4))
-    Td = np.empty((4, 4))
-    ang = np.empty(3)
-    Ra = np.empty((3, 3))
-    Rb = np.empty((3, 3))
-    row = np.empty(14)
+# Why a function of its own with ``_nrt=False``: the per-sample work allocates nothing
+# (its scratch comes in), so it runs without numba's reference counting of the row
+# views and kernel arguments (``quadmanip.sim._loop``); ``post_run`` allocates.
+@njit(cache=True, error_model="numpy", _nrt=False, nogil=True)
+def _series(p, Tc, full, n, S, ee, scratch):
+    """The series ``S`` of the first ``n`` rows of the full-rate log ``full``, the
+    end-effector columns into ``ee`` (its first rows) on the way."""
+    r, q_level, T, Td, ang, Ra, Rb, row, fk = scratch
     keep_ee = ee.shape[0] > 0
     for k in range(n):
         f = full[k]
@@ -456,11 +439,12 @@ def post_run(post, log, n):
         q_level[IPSI] = ref[RV_PSI]
         q_level[ITH1] = ref[RV_TH1]
         q_level[ITH2] = ref[RV_TH2]
-        ee_row(p, f[F_X:F_X + NQ], q_level, T, Td, ang, row)
+        ee_row(p, f[F_X:F_X + NQ], q_level, T, Td, ang, row, fk)
         for i in range(14):
             r[IN_EE + i] = row[i]  # ee, ee_d, pos_err, rot_err follow each other
         if keep_ee and k < ee.shape[0]:
-            ee[k, :] = row
+            for i in range(14):
+                ee[k, i] = row[i]
         r[IN_SAT_ROTOR] = f[F_SAT_ROTOR]
         r[IN_SAT_SERVO] = f[F_SAT_SERVO]
         for i in range(N_EST):
@@ -468,6 +452,29 @@ def post_run(post, log, n):
             r[IN_EST_V + i] = f[F_EST_V + i]
         series_row(r, S, k, True, Ra, Rb)
         S[SE_T, k] = k * Tc
+
+
+@njit(cache=True, error_model="numpy", _nrt=True, nogil=True)
+def post_run(post, log, n):
+    """The figures of a mission's first ``n`` logged samples into the post bundle.
+
+    ``post = (p, Tc, windows, joint_lim, envelope, bounds, fig, ee)`` (built by
+    :func:`quadmanip.sim.result.post_bundle`): the parameter vector, the control period,
+    ``windows = (ev_a, ev_b, h_t0, h_t1)``, the joint limits (2, 2), ``envelope =
+    (radius, n_hold)``, ``bounds = (lo, hi)`` per command entry (the output bounds of
+    :func:`quadmanip.control.authority.output_bound_times`), the figures (written) and
+    ``ee`` (m, 14): the log's end-effector columns (pose, desired pose, the two errors)
+    of the first ``min(m, n)`` samples (``m = 0`` when no log is kept).  ``log = (full,
+    stored, every)`` is the loop's.
+    """
+    p, Tc, windows, joint_lim, envelope, bounds, fig, ee = post
+    full, stored, every = log
+    ev_a, ev_b, h_t0, h_t1 = windows
+    radius, n_hold = envelope
+    S = np.empty((SE_SIZE, n))
+    scratch = (np.zeros(IN_SIZE), np.zeros(NQ), np.empty((4, 4)), np.empty((4, 4)),
+               np.empty(3), np.empty((3, 3)), np.empty((3, 3)), np.empty(14), fk_scratch())
+    _series(p, Tc, full, n, S, ee, scratch)
     since, k_lost, _streak = first_exit_scan(S[SE_EE_POS, :n], 0, radius, n_hold, -1)
     n_eff = n
     fig[FG_LOST] = -1.0
