@@ -137,9 +137,12 @@ def log_sample(log, k, x, ref, cmd, meas, mem, sensing):
 
 @njit(cache=True, error_model="numpy", _nrt=True, inline="always")
 def fk_scratch():
-    """Scratch of :func:`~quadmanip.kinematics._kernels.forward_kinematics_into`
-    (``R_ib``, ``R_b1``, ``R_b2`` (3, 3), ``o1``, ``o2`` (3,)), for :func:`ee_row`."""
-    return (np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty(3), np.empty(3))
+    """Scratch of :func:`ee_row`: that of
+    :func:`~quadmanip.kinematics._kernels.forward_kinematics_into` (``R_ib``, ``R_b1``,
+    ``R_b2`` (3, 3), ``o1``, ``o2`` (3,)) and the last desired configuration (NQ,),
+    NaN until the first row."""
+    return (np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty(3), np.empty(3),
+            np.full(NQ, np.nan))
 
 
 @njit(cache=True, error_model="numpy", _nrt=False, inline="always")
@@ -151,19 +154,33 @@ def ee_row(p, q, q_level, T, Td, ang, row, fk):
     scratch: it allocates nothing (it runs per sample).  One forward kinematics
     per configuration (``ee_pose_kernel`` is the same transform and ZYX angles): the one
     place the log's end-effector columns are made (:func:`ee_columns`, and the summary's
-    pass :func:`quadmanip.sim._post.post_run`)."""
-    R_ib, R_b1, R_b2, o1, o2 = fk
+    pass :func:`quadmanip.sim._post.post_run`).
+
+    Rows are made in order with the same ``T``, ``Td``, ``row`` and ``fk``: when
+    ``q_level`` equals the previous row's entry for entry (a hold: most of a mission),
+    ``Td`` and the desired pose ``row[6:12]`` are the previous row's, not evaluated
+    again (the same numbers: the same function of the same inputs).
+    """
+    R_ib, R_b1, R_b2, o1, o2, q_last = fk
+    same = True
+    for i in range(NQ):
+        if q_level[i] != q_last[i]:  # NaN (the first row) is never equal
+            same = False
+    if not same:
+        forward_kinematics_into(p, q_level, Td, R_ib, R_b1, R_b2, o1, o2)
+        for i in range(3):
+            row[6 + i] = Td[i, 3]
+        euler_zyx(Td[:3, :3], ang)
+        for i in range(3):
+            row[9 + i] = ang[i]
+        for i in range(NQ):
+            q_last[i] = q_level[i]
     forward_kinematics_into(p, q, T, R_ib, R_b1, R_b2, o1, o2)
-    forward_kinematics_into(p, q_level, Td, R_ib, R_b1, R_b2, o1, o2)
     for i in range(3):
         row[i] = T[i, 3]
-        row[6 + i] = Td[i, 3]
     euler_zyx(T[:3, :3], ang)
     for i in range(3):
         row[3 + i] = ang[i]
-    euler_zyx(Td[:3, :3], ang)
-    for i in range(3):
-        row[9 + i] = ang[i]
     row[12] = math.sqrt((T[0, 3] - Td[0, 3]) ** 2 + (T[1, 3] - Td[1, 3]) ** 2
                         + (T[2, 3] - Td[2, 3]) ** 2)
     row[13] = rotation_angle(T[:3, :3], Td[:3, :3])

@@ -272,6 +272,8 @@ def _stats(a, n, sq, out, o):
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _wrap(e):
+    if e == 0.0:
+        return e  # atan2(sin(+-0), cos(+-0)) = +-0: the estimate errors of a true-state run
     return math.atan2(math.sin(e), math.cos(e))
 
 
@@ -296,9 +298,17 @@ def series_row(r, S, k, has_est, Ra, Rb):
     q, qe, v, ve = IN_Q, IN_EST_Q, IN_V, IN_EST_V
     for i in range(3):  # phi, theta, psi
         S[SE_EST + i, k] = _wrap(r[qe + IPHI + i] - r[q + IPHI + i])
-    rot_zyx(r[q + IPHI], r[q + ITHETA], r[q + IPSI], Ra)
-    rot_zyx(r[qe + IPHI], r[qe + ITHETA], r[qe + IPSI], Rb)
-    S[SE_EST + 3, k] = rotation_angle(Ra, Rb)
+    if (r[qe + IPHI] == r[q + IPHI] and r[qe + ITHETA] == r[q + ITHETA]
+            and r[qe + IPSI] == r[q + IPSI]):
+        # the same attitude (a run on the true state): the angle below is exactly 0.0
+        # (E = R^T R has E_ij and E_ji summed from the same products, so the vee part
+        # is 0, and atan2(0, (tr E - 1) / 2 ~ 1) = +0), without two rotations and an
+        # atan2 per sample
+        S[SE_EST + 3, k] = 0.0
+    else:
+        rot_zyx(r[q + IPHI], r[q + ITHETA], r[q + IPSI], Ra)
+        rot_zyx(r[qe + IPHI], r[qe + ITHETA], r[qe + IPSI], Rb)
+        S[SE_EST + 3, k] = rotation_angle(Ra, Rb)
     rates = 0.0
     for i in range(3):  # p, q, r follow Xd, Yd, Zd in v
         d = r[ve + 3 + i] - r[v + 3 + i]
