@@ -35,9 +35,10 @@ from numba import njit
 from pydantic import BaseModel, ConfigDict, Field
 
 from ..dynamics._kernels import arm_terms_kernel, joint_terms_from_terms, wrench_from_terms
-from ..kinematics._kernels import euler_rates, rot_zyx
+from ..kinematics._kernels import euler_rates
 from ..params import SystemParams
 from ..params.layout import P_G, P_M
+from ..rotations import zyx_entries
 from ..signals import (
     C_PHI_D,
     C_THETA_D,
@@ -85,8 +86,7 @@ FS_STARTED = 10
 FS_ETA_DOT = FS_STARTED + 1  # (3,) Euler rates
 FS_VD = FS_ETA_DOT + 3  # (8,) commanded accelerations
 FS_W = FS_VD + 8  # (6,) arm wrench
-FS_R = FS_W + 6  # (9,) R_IB row by row
-FS_M_ARM = FS_R + 9  # (4,) 2x2 joint-space inertia
+FS_M_ARM = FS_W + 6  # (4,) 2x2 joint-space inertia
 FS_N_ARM = FS_M_ARM + 4  # (2,) joint bias
 FB_NSTATE = FS_N_ARM + 2
 
@@ -191,11 +191,12 @@ def fbl_step(cp, cs, p, t, meas, ref, cmd):
     # depend on the accelerations): 2.2 -> 1.0 us per FBL sample (bench_mission)
     terms = arm_terms_kernel(p, q, v, 0.0)
     wrench_from_terms(terms, v, vd, w)
-    R = cs[FS_R:FS_R + 9].reshape((3, 3))
-    rot_zyx(phi, theta, psi, R)
-    f_i0 = R[0, 0] * w[0] + R[0, 1] * w[1] + R[0, 2] * w[2]
-    f_i1 = R[1, 0] * w[0] + R[1, 1] * w[1] + R[1, 2] * w[2]
-    f_i2 = R[2, 0] * w[0] + R[2, 1] * w[1] + R[2, 2] * w[2]
+    # R_IB as nine scalars (inlined: the compiler shares its cos/sin of phi, theta, psi
+    # with the ones below; an array here cost a reshape call per sample)
+    R = zyx_entries(phi, theta, psi)
+    f_i0 = R[0] * w[0] + R[1] * w[1] + R[2] * w[2]
+    f_i1 = R[3] * w[0] + R[4] * w[1] + R[5] * w[2]
+    f_i2 = R[6] * w[0] + R[7] * w[1] + R[8] * w[2]
     # nonholonomic constraints (Eqs. sin_ph, tan_th), with the division by m
     ax = xdd_c - f_i0 / m
     ay = ydd_c - f_i1 / m

@@ -51,7 +51,7 @@ def euler_zyx(R: np.ndarray, out: np.ndarray) -> None:
         out[2] = math.atan2(-R[0, 1], R[1, 1])
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
 def euler_rates(phi: float, theta: float, omega_b: np.ndarray, out: np.ndarray) -> None:
     """ZYX Euler-angle rates from the body angular velocity: ``eta_dot = W(phi, theta) omega_b``.
 
